@@ -1,0 +1,1 @@
+"""Single-agent grid path planning: IACA, Ant System, Ant Colony System, exact references."""

@@ -1,0 +1,55 @@
+"""The ``dmfb`` command line: one subcommand per module in :mod:`dmfb.commands`.
+
+Each command module defines ``register(subparsers)``, which adds its parser and sets
+``func(args) -> int``. Heavy imports (matplotlib, ortools) happen inside ``func``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from dmfb.errors import InputError, RoutingError
+
+COMMANDS = ("plan", "info", "validate", "stats", "show", "animate", "export", "route")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="dmfb",
+        description="Droplet routing on digital microfluidic biochips; ant-colony path planning.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"dmfb.commands.{name}")
+        except ModuleNotFoundError as exc:  # pragma: no cover - only while a command is unbuilt
+            if exc.name != f"dmfb.commands.{name}":
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"dmfb {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except RoutingError as exc:
+        print(f"dmfb {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"dmfb {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``dmfb`` subcommand; each defines ``register(subparsers)``."""

@@ -1,0 +1,1 @@
+"""Multi-droplet routing over a time-expanded view of a subproblem."""
