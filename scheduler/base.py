@@ -1,0 +1,66 @@
+"""The interface every per-droplet router implements, and the goal it searches for.
+
+A per-droplet router finds one droplet's route through the time-expanded view, around the
+droplets already held in the :class:`~scheduler.view.Reservations`. The prioritised
+scheduler calls it droplet after droplet; A* and the ant colony are two implementations.
+
+>>> g = Goal(cell=(3, 0))
+>>> g.target(5), g.follow is None
+((3, 0), True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from dmfb.model import Cell
+from scheduler.view import Reservations, TimeExpandedView
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where a droplet's search ends.
+
+    * ``cell`` with ``park=True``: reach ``cell`` and be able to stay there for good (a sink).
+    * ``follow``: a time-indexed route ``follow[t]`` of a net-mate (the other droplet of a
+      3-pin net); the search ends at a state ``(follow[t], t)``, the merge, after which the
+      droplet rides along with its mate. ``cell`` is then the mate's sink.
+    """
+
+    cell: Cell
+    park: bool = True
+    follow: tuple[Cell, ...] | None = None
+
+    def target(self, t: int) -> Cell:
+        """The cell the search heads for at cycle ``t`` (for the heuristic)."""
+        if self.follow is None:
+            return self.cell
+        return self.follow[min(t, len(self.follow) - 1)]
+
+    def reached(self, res: Reservations, d: int, cell: Cell, t: int) -> bool:
+        """True if droplet ``d`` at ``(cell, t)`` has reached the goal."""
+        if self.follow is not None:
+            return cell == self.follow[min(t, len(self.follow) - 1)]
+        if cell != self.cell:
+            return False
+        return not self.park or res.can_park(d, cell, t)
+
+
+class DropletRouter(Protocol):
+    """Finds droplet ``d``'s route from ``(start, t0)`` to ``goal`` by cycle ``deadline``.
+
+    Returns the cells at cycles ``t0, t0+1, ..., t_arrival`` (first entry ``start``), every
+    state allowed by ``res`` and passable in ``view``; or None if none was found.
+    """
+
+    def __call__(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        d: int,
+        start: Cell,
+        t0: int,
+        goal: Goal,
+        deadline: int,
+    ) -> list[Cell] | None: ...
