@@ -178,6 +178,8 @@ class SubproblemSolution:
     reason: str = ""
     status: str = ""
     """Router verdict, e.g. CP-SAT's optimal / feasible / infeasible / unknown."""
+    bound: int | None = None
+    """A proven lower bound on the latest arrival (exact routers; None if not known)."""
 
     @property
     def latest_arrival(self) -> int:

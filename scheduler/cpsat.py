@@ -1,0 +1,544 @@
+"""Exact routing of one subproblem with OR-Tools CP-SAT: minimal latest arrival, then cells.
+
+The model is a boolean occupancy ``x[d, t, c]`` per droplet, cycle and cell, pruned to the
+cells a droplet can reach by ``t`` and still leave in time for its sink. Flow conservation
+links consecutive cycles, a droplet that touches its sink stays there, and the fluidic rules
+become one at-most-one per 2x2 window and cycle pair (two cells within one step of each
+other always share a 2x2 window, and two cells of a 2x2 window are always within one step).
+``docs/cpsat.md`` derives the encoding and shows the measured times.
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (3, 0)), Net("b", ((3, 3),), (0, 3))))
+>>> sol = solve_subproblem(Problem("p", 4, 4, (sub,), 20), sub, time_limit=5)
+>>> sol.status, sol.latest_arrival, sol.bound
+('optimal', 3, 3)
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from scheduler.view import STEPS, TimeExpandedView
+
+UNREACHABLE = 1 << 30
+
+STATUS_NAMES = {
+    cp_model.OPTIMAL: "optimal",
+    cp_model.FEASIBLE: "feasible",
+    cp_model.INFEASIBLE: "infeasible",
+    cp_model.UNKNOWN: "unknown",
+    cp_model.MODEL_INVALID: "unknown",
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# Distances (ignoring other droplets): the pruning of the occupancy variables and the bound.
+
+
+def _can_step(view: TimeExpandedView, start_block: np.ndarray | None, a: Cell, b: Cell) -> bool:
+    """May a droplet move (or stall) from ``a`` to ``b``? Only its own start block is open,
+    and only from inside it (the view's passable rule for a droplet leaving its module)."""
+    if not view.blocked[b]:
+        return True
+    return start_block is not None and bool(start_block[b]) and bool(start_block[a])
+
+
+def droplet_distances(view: TimeExpandedView, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """BFS distances of droplet ``d`` from its source and to its sink, ignoring other droplets.
+
+    ``UNREACHABLE`` marks cells it can never use.
+    """
+    drop = view.droplets[d]
+    block = view.start_block(d)
+    w, h = view.width, view.height
+
+    def bfs(start: Cell, forward: bool) -> np.ndarray:
+        dist = np.full((w, h), UNREACHABLE, dtype=np.int64)
+        if not view.in_array(start):
+            return dist
+        if forward and view.blocked[start] and block is None:
+            return dist
+        if not forward and view.blocked[start] and not (block is not None and block[start]):
+            return dist
+        dist[start] = 0
+        queue = deque([start])
+        while queue:
+            a = queue.popleft()
+            for dx, dy in STEPS[1:]:
+                b = (a[0] + dx, a[1] + dy)
+                if not view.in_array(b) or dist[b] != UNREACHABLE:
+                    continue
+                ok = _can_step(view, block, a, b) if forward else _can_step(view, block, b, a)
+                # A start-block cell is passable only as the origin side of a forward step
+                # from the block, so backwards we must also be able to stand on b at all.
+                if not forward and view.blocked[b] and not (block is not None and block[b]):
+                    ok = False
+                if ok:
+                    dist[b] = dist[a] + 1
+                    queue.append(b)
+        return dist
+
+    return bfs(drop.source, True), bfs(drop.sink, False)
+
+
+def lower_bound(problem: Problem, sub: Subproblem) -> int | None:
+    """The largest single-droplet shortest distance (None if some droplet cannot reach its sink)."""
+    view = TimeExpandedView(problem, sub, horizon=0)
+    best = 0
+    for d, drop in enumerate(view.droplets):
+        fwd, _ = droplet_distances(view, d)
+        if not view.in_array(drop.sink) or fwd[drop.sink] >= UNREACHABLE:
+            return None
+        best = max(best, int(fwd[drop.sink]))
+    return best
+
+
+# ---------------------------------------------------------------------------------------------
+# The model for one horizon.
+
+
+@dataclass
+class _Model:
+    """A CP-SAT model of one subproblem whose droplets all arrive by ``horizon``."""
+
+    view: TimeExpandedView
+    horizon: int
+    model: cp_model.CpModel = field(default_factory=cp_model.CpModel)
+    x: list[list[dict[Cell, cp_model.IntVar]]] = field(default_factory=list)
+    """``x[d][t][c]``: droplet d occupies cell c at cycle t (only reachable states exist)."""
+    arrived: list[cp_model.IntVar] = field(default_factory=list)
+    """``arrived[t - first]``: every droplet is at its sink by cycle t (monotone)."""
+    first: int = 0
+    used: dict[Cell, cp_model.IntVar] = field(default_factory=dict)
+    empty: str = ""
+    """Why the model is trivially infeasible (some droplet has no path), or ''."""
+    stats: dict[str, int] = field(default_factory=dict)
+
+
+def _window_corners(n: int) -> range:
+    return range(max(n - 1, 1))
+
+
+def build_model(
+    view: TimeExpandedView,
+    horizon: int,
+    *,
+    latest_objective: bool = False,
+    cells_objective: bool = False,
+) -> _Model:
+    """Build the occupancy model in which every droplet is parked at its sink by ``horizon``."""
+    m = _Model(view, horizon)
+    model = m.model
+    drops = view.droplets
+    w, h = view.width, view.height
+    n_x = 0
+    dists = [droplet_distances(view, d) for d in range(len(drops))]
+    lb = 0
+    for d, drop in enumerate(drops):
+        fwd, _ = dists[d]
+        if not view.in_array(drop.sink) or fwd[drop.sink] > horizon:
+            m.empty = (
+                f"droplet {d} of net {drop.net.name} cannot reach its sink {drop.sink} "
+                f"by cycle {horizon}"
+            )
+            return m
+        lb = max(lb, int(fwd[drop.sink]))
+
+    # Occupancy variables, pruned by earliest arrival and latest departure.
+    for d, drop in enumerate(drops):
+        fwd, bwd = dists[d]
+        ok = (fwd < UNREACHABLE) & (bwd < UNREACHABLE) & (fwd + bwd <= horizon)
+        cells = [(int(cx), int(cy)) for cx, cy in zip(*np.nonzero(ok), strict=True)]
+        layers: list[dict[Cell, cp_model.IntVar]] = []
+        for t in range(horizon + 1):
+            layer = {}
+            for c in cells:
+                if fwd[c] <= t <= horizon - bwd[c]:
+                    layer[c] = model.NewBoolVar(f"x{d}_{t}_{c[0]}_{c[1]}")
+            layers.append(layer)
+            n_x += len(layer)
+        m.x.append(layers)
+
+        block = view.start_block(d)
+        model.Add(layers[0][drop.source] == 1)
+        for t in range(horizon + 1):
+            layer = layers[t]
+            model.AddExactlyOne(layer.values())
+            if t == 0:
+                continue
+            prev = layers[t - 1]
+            for c, v in layer.items():
+                preds = []
+                for dx, dy in STEPS:
+                    a = (c[0] - dx, c[1] - dy)
+                    if a in prev and _can_step(view, block, a, c):
+                        preds.append(prev[a])
+                model.AddBoolOr([v.Not(), *preds])
+            for a, v in prev.items():
+                succs = []
+                for dx, dy in STEPS:
+                    c = (a[0] + dx, a[1] + dy)
+                    if c in layer and _can_step(view, block, a, c):
+                        succs.append(layer[c])
+                model.AddBoolOr([v.Not(), *succs])
+        # Rule 10: a droplet that reaches its sink stays there (also before the others arrive).
+        sink = drop.sink
+        for t in range(horizon):
+            if sink in layers[t]:
+                model.AddImplication(layers[t][sink], layers[t + 1][sink])
+
+    # 3-pin nets: the two droplets may share cells; once they meet they move as one.
+    for n in range(len(view.sub.nets)):
+        ds = [d for d, drop in enumerate(drops) if drop.net_index == n]
+        if len(ds) != 2:
+            continue
+        a, b = (m.x[d] for d in ds)
+        merged_prev = None
+        for t in range(horizon + 1):
+            merged = model.NewBoolVar(f"merged{n}_{t}")
+            if merged_prev is not None:
+                model.AddImplication(merged_prev, merged)
+            merged_prev = merged
+            for c in set(a[t]) | set(b[t]):
+                va, vb = a[t].get(c), b[t].get(c)
+                if va is not None and vb is not None:
+                    model.AddBoolOr([va.Not(), vb.Not(), merged])
+                    model.AddImplication(va, vb).OnlyEnforceIf(merged)
+                    model.AddImplication(vb, va).OnlyEnforceIf(merged)
+                else:
+                    model.AddImplication(merged, (va if va is not None else vb).Not())
+        model.Add(merged_prev == 1)
+
+    n_win = _add_fluidic(m)
+
+    if latest_objective:
+        m.first = lb
+        m.arrived = [model.NewBoolVar(f"arrived{t}") for t in range(lb, horizon + 1)]
+        for i, t in enumerate(range(lb, horizon + 1)):
+            if i + 1 < len(m.arrived):
+                model.AddImplication(m.arrived[i], m.arrived[i + 1])
+            for d, drop in enumerate(drops):
+                v = m.x[d][t].get(drop.sink)
+                model.AddImplication(m.arrived[i], v if v is not None else model.NewConstant(0))
+        model.Add(m.arrived[-1] == 1)
+        # latest arrival T = horizon - sum(arrived[t] for t < horizon)
+        model.Maximize(sum(m.arrived))
+    if cells_objective:
+        pins = {c for net in view.sub.nets for c in (*net.sources, net.sink)}
+        for d in range(len(drops)):
+            for layer in m.x[d]:
+                for c, v in layer.items():
+                    if c in pins:
+                        continue
+                    u = m.used.get(c)
+                    if u is None:
+                        u = m.used[c] = model.NewBoolVar(f"used{c[0]}_{c[1]}")
+                    model.AddImplication(v, u)
+        model.Minimize(sum(m.used.values()))
+    m.stats = {"x": n_x, "windows": n_win, "cells": w * h}
+    return m
+
+
+def _or_lit(model: cp_model.CpModel, lits: list, name: str):
+    """A literal implied by each of ``lits`` (the literal itself when there is one)."""
+    if len(lits) == 1:
+        return lits[0]
+    p = model.NewBoolVar(name)
+    for v in lits:
+        model.AddImplication(v, p)
+    return p
+
+
+def _add_fluidic(m: _Model) -> int:
+    """Static and dynamic fluidic rules as one at-most-one per 2x2 window and cycle pair.
+
+    For window W and cycles (t, t+1), each net (or waste group) present in W at t or t+1 is one
+    entity; at most one entity may be present. Droplets bound for the same waste reservoir are
+    exempt from each other while both are in the 3x3 box around it, so within a group only
+    presences outside that box exclude each other. Returns the number of constraints added.
+    """
+    view, model, horizon = m.view, m.model, m.horizon
+    drops = view.droplets
+    nets = view.sub.nets
+    wx_range, wy_range = _window_corners(view.width), _window_corners(view.height)
+
+    # Waste groups: nets bound for the same waste reservoir.
+    group_of: dict[int, Cell] = {}
+    for n, net in enumerate(nets):
+        if net.to_waste:
+            group_of[n] = net.sink
+
+    def windows_of(c: Cell) -> list[tuple[int, int]]:
+        out = []
+        for wx in (c[0] - 1, c[0]):
+            if wx not in wx_range:
+                continue
+            for wy in (c[1] - 1, c[1]):
+                if wy in wy_range:
+                    out.append((wx, wy))
+        return out
+
+    # pres[(W, t)][(n, inside)] = list of x literals of net n in W at t; ``inside``: in the box
+    # of the net's waste reservoir.
+    pres: dict[tuple[tuple[int, int], int], dict[tuple[int, bool], list]] = {}
+    for d, drop in enumerate(drops):
+        n = drop.net_index
+        box = group_of.get(n)
+        for t in range(horizon + 1):
+            for c, v in m.x[d][t].items():
+                inside = box is not None and max(abs(c[0] - box[0]), abs(c[1] - box[1])) <= 1
+                for win in windows_of(c):
+                    pres.setdefault((win, t), {}).setdefault((n, inside), []).append(v)
+
+    p_cache: dict[tuple, object] = {}
+
+    def p_lit(win, t, key):
+        k = (win, t, key)
+        if k not in p_cache:
+            lits = pres.get((win, t), {}).get(key)
+            p_cache[k] = None if not lits else _or_lit(model, lits, f"p{key}_{win}_{t}")
+        return p_cache[k]
+
+    count = 0
+    pairs = [(t, t + 1) for t in range(horizon)] if horizon > 0 else [(0, 0)]
+    wins = {win for win, _ in pres}
+    for win in wins:
+        for t0, t1 in pairs:
+            keys = set(pres.get((win, t0), {})) | set(pres.get((win, t1), {}))
+            if len({n for n, _ in keys}) < 2:
+                continue
+            # q[key]: net n present in W (inside / outside its box) at t0 or t1.
+            q = {}
+            for key in keys:
+                lits = [p for p in (p_lit(win, t0, key), p_lit(win, t1, key)) if p is not None]
+                if t0 == t1:
+                    lits = lits[:1]
+                q[key] = _or_lit(model, lits, f"q{key}_{win}_{t0}")
+            entities = []
+            by_group: dict[Cell, list[tuple[int, bool]]] = {}
+            for key in keys:
+                g = group_of.get(key[0])
+                if g is None:
+                    entities.append(q[key])
+                else:
+                    by_group.setdefault(g, []).append(key)
+            for g, gkeys in by_group.items():
+                members = {n for n, _ in gkeys}
+                if len(members) == 1:
+                    entities.append(_or_lit(model, [q[k] for k in gkeys], f"g{g}_{win}_{t0}"))
+                    continue
+                entities.append(_or_lit(model, [q[k] for k in gkeys], f"g{g}_{win}_{t0}"))
+                # Within a group, only a presence outside the box conflicts with another net.
+                for ka in gkeys:
+                    if ka[1]:
+                        continue
+                    for kb in gkeys:
+                        if kb[0] != ka[0] and (kb[1] or kb[0] > ka[0]):
+                            model.AddBoolOr([q[ka].Not(), q[kb].Not()])
+                            count += 1
+            if len(entities) >= 2:
+                model.AddAtMostOne(entities)
+                count += 1
+    return count
+
+
+# ---------------------------------------------------------------------------------------------
+# Solving.
+
+
+def _hint(m: _Model, hint: SubproblemSolution | None) -> None:
+    """Add a solution hint from another router's routes (matched by net name and source)."""
+    if hint is None or not hint.routed:
+        return
+    routes = {(r.net, tuple(r.source)): r for r in hint.droplets}
+    for d, drop in enumerate(m.view.droplets):
+        r = routes.get((drop.net.name, drop.source))
+        if r is None:
+            continue
+        for t, layer in enumerate(m.x[d]):
+            pos = tuple(r.at(t))
+            for c, v in layer.items():
+                m.model.AddHint(v, c == pos)
+
+
+def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
+    routes = []
+    for d, drop in enumerate(m.view.droplets):
+        cells: list[Cell] = []
+        for layer in m.x[d]:
+            cell = next(c for c, v in layer.items() if solver.BooleanValue(v))
+            cells.append(cell)
+            if cell == drop.sink:
+                break
+        routes.append(DropletRoute(drop.net.name, drop.source, drop.sink, cells))
+    return routes
+
+
+def _solver(time_limit: float, workers: int, seed: int) -> cp_model.CpSolver:
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(time_limit, 0.01)
+    solver.parameters.num_workers = workers
+    solver.parameters.random_seed = seed
+    return solver
+
+
+@dataclass
+class _Outcome:
+    status: str
+    routes: list[DropletRoute] | None
+    bound: int | None
+    cells: int | None = None
+    cells_bound: int | None = None
+    log: list[str] = field(default_factory=list)
+
+
+def _solve_feasible(view, horizon, deadline_at, workers, seed, hint, cells=False) -> _Outcome:
+    """Is there a routing with every droplet parked by ``horizon``? (optionally fewest cells)"""
+    m = build_model(view, horizon, cells_objective=cells)
+    if m.empty:
+        return _Outcome("infeasible", None, None, log=[m.empty])
+    _hint(m, hint)
+    solver = _solver(deadline_at - time.perf_counter(), workers, seed)
+    st = STATUS_NAMES[solver.Solve(m.model)]
+    out = _Outcome(st, _extract(m, solver) if st in ("optimal", "feasible") else None, None)
+    if cells and out.routes is not None:
+        out.cells = round(solver.ObjectiveValue())
+        out.cells_bound = round(solver.BestObjectiveBound())
+    out.log.append(f"T={horizon}: {st} ({solver.WallTime():.2f}s, {m.stats['x']} x-vars)")
+    return out
+
+
+def _deepening(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
+    """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal."""
+    log: list[str] = []
+    for t in range(lb, ub + 1):
+        if time.perf_counter() >= deadline_at:
+            return _Outcome("unknown", None, t, log=[*log, f"T={t}: out of time"])
+        out = _solve_feasible(view, t, deadline_at, workers, seed, hint)
+        log += out.log
+        if out.status == "infeasible":
+            continue
+        if out.routes is not None:
+            return _Outcome("optimal", out.routes, t, log=log)
+        return _Outcome("unknown", None, t, log=log)
+    return _Outcome("infeasible", None, ub + 1, log=log)
+
+
+def _direct(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
+    """One model with horizon ``ub`` that minimises the latest arrival."""
+    m = build_model(view, ub, latest_objective=True)
+    if m.empty:
+        return _Outcome("infeasible", None, ub + 1, log=[m.empty])
+    _hint(m, hint)
+    solver = _solver(deadline_at - time.perf_counter(), workers, seed)
+    st = STATUS_NAMES[solver.Solve(m.model)]
+    log = [f"direct T<={ub}: {st} ({solver.WallTime():.2f}s, {m.stats['x']} x-vars)"]
+    if st in ("optimal", "feasible"):
+        bound = ub - round(solver.BestObjectiveBound()) + 1
+        return _Outcome(st, _extract(m, solver), max(bound, lb), log=log)
+    if st == "infeasible":
+        return _Outcome(st, None, ub + 1, log=log)
+    bound = ub - round(solver.BestObjectiveBound()) + 1 if solver.BestObjectiveBound() else lb
+    return _Outcome(st, None, max(lb, min(bound, ub)), log=log)
+
+
+def solve_subproblem(
+    problem: Problem,
+    sub: Subproblem,
+    *,
+    time_limit: float = 10.0,
+    horizon: int | None = None,
+    objective: str = "latest",
+    latest: int | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    hint: SubproblemSolution | None = None,
+    strategy: str = "deepening",
+) -> SubproblemSolution:
+    """Route ``sub`` exactly: minimal latest arrival, then (``objective="cells"``) fewest cells.
+
+    * ``horizon``: the last cycle considered (default: the view's, i.e. the timing constraint,
+      or ``4 * (width + height)`` when it is loose); no solution beyond it is sought.
+    * ``objective="latest"`` minimises the latest arrival T; ``"cells"`` then minimises the
+      used cells (sources and sinks excluded, as the benchmarks count) with T fixed.
+    * ``latest``: skip the first stage and take T <= ``latest`` as given (e.g. a known optimum).
+    * ``time_limit``: seconds of wall time over all solves; ``workers``/``seed``: CP-SAT's.
+    * ``hint``: a routed solution (e.g. from A*) used as a solution hint and an upper bound.
+    * ``strategy``: ``"deepening"`` (feasibility per T from the lower bound up; measured faster)
+      or ``"direct"`` (one model that minimises T).
+
+    ``status`` is "optimal" (T, and with ``"cells"`` also the cells, proven minimal),
+    "feasible" (a solution, not proven), "infeasible" (none within the horizon) or "unknown"
+    (out of time without a solution). ``bound`` is the proven lower bound on T.
+    """
+    if objective not in ("latest", "cells"):
+        raise ValueError(f"objective must be 'latest' or 'cells', not {objective!r}")
+    if strategy not in ("deepening", "direct"):
+        raise ValueError(f"strategy must be 'deepening' or 'direct', not {strategy!r}")
+    start = time.perf_counter()
+    deadline_at = start + time_limit
+    view = TimeExpandedView(problem, sub, horizon)
+    cap = view.horizon
+    lb = lower_bound(problem, sub)
+
+    def result(status, routes, bound, reason="") -> SubproblemSolution:
+        sol = SubproblemSolution(
+            index=sub.index,
+            routed=routes is not None,
+            droplets=routes or [],
+            cpu_time=time.perf_counter() - start,
+            reason=reason,
+            status=status,
+            bound=bound,
+        )
+        return sol
+
+    if lb is None:
+        return result("infeasible", None, None, "some droplet cannot reach its sink at all")
+    if latest is not None:
+        cap = min(cap, latest)
+    if lb > cap:
+        return result(
+            "infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}"
+        )
+    ub = cap
+    if hint is not None and hint.routed and lb <= hint.latest_arrival <= cap:
+        ub = hint.latest_arrival
+
+    if latest is not None and objective == "cells":
+        out = _Outcome("optimal", None, None)
+        t_opt, t_status, t_bound = latest, "given", None
+    else:
+        run = _deepening if strategy == "deepening" else _direct
+        out = run(view, lb, ub, deadline_at, workers, seed, hint)
+        if out.routes is None and ub < cap and out.status == "infeasible":
+            # The hint was better than anything we found: cannot happen if the model is right.
+            out.status, out.log = "unknown", [*out.log, "hint bound contradicted"]
+        reason = "; ".join(out.log)
+        if out.routes is None:
+            if out.status == "infeasible":
+                reason = f"no routing with latest arrival <= {cap}: " + reason
+            return result(out.status, None, out.bound, reason)
+        if objective == "latest":
+            return result(out.status, out.routes, out.bound, reason)
+        t_opt = max(r.arrival for r in out.routes)
+        t_status, t_bound = out.status, out.bound
+        hint = SubproblemSolution(sub.index, True, out.routes)
+
+    cells_out = _solve_feasible(view, t_opt, deadline_at, workers, seed, hint, cells=True)
+    log = [*out.log, *(f"cells {s}" for s in cells_out.log)]
+    if cells_out.routes is None:
+        if t_status == "given":
+            return result(cells_out.status, None, None, "; ".join(log))
+        return result("feasible", out.routes, t_bound, "; ".join(log))
+    status = "optimal" if cells_out.status == "optimal" and t_status in ("optimal", "given") else (
+        "feasible"
+    )
+    log.append(f"cells {cells_out.cells} (bound {cells_out.cells_bound})")
+    return result(status, cells_out.routes, t_bound, "; ".join(log))
