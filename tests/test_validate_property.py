@@ -51,7 +51,10 @@ def bfs_route(w, h, blocked, src, dst, others, horizon):
     queue = deque([start])
     while queue:
         cell, t = queue.popleft()
-        if cell == dst and all(free(dst, u, others) for u in range(t, max(t, settle) + 1)):
+        if cell == dst:
+            # Reaching the sink is for good (rule 10): settle here or this path is dead.
+            if not all(free(dst, u, others) for u in range(t, max(t, settle) + 1)):
+                continue
             out = []
             node = (cell, t)
             while node is not None:
