@@ -1,1 +1,26 @@
-"""Multi-droplet routing over a time-expanded view of a subproblem."""
+"""Multi-droplet routing over a time-expanded view of a subproblem.
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (3, 0)),))
+>>> route(Problem("p", 4, 4, (sub,), 20), router="astar").routed
+True
+"""
+
+from scheduler.api import ROUTERS, route, route_subproblem
+from scheduler.astar import AStarRouter, astar
+from scheduler.base import DropletRouter, Goal
+from scheduler.prioritized import PrioritizedScheduler
+from scheduler.view import Reservations, TimeExpandedView
+
+__all__ = [
+    "ROUTERS",
+    "AStarRouter",
+    "DropletRouter",
+    "Goal",
+    "PrioritizedScheduler",
+    "Reservations",
+    "TimeExpandedView",
+    "astar",
+    "route",
+    "route_subproblem",
+]

@@ -51,7 +51,10 @@ class DropletRouter(Protocol):
     """Finds droplet ``d``'s route from ``(start, t0)`` to ``goal`` by cycle ``deadline``.
 
     Returns the cells at cycles ``t0, t0+1, ..., t_arrival`` (first entry ``start``), every
-    state allowed by ``res`` and passable in ``view``; or None if none was found.
+    state allowed by ``res`` and passable in ``view``; or None if none was found. The route
+    must not enter the droplet's sink before its last entry (a droplet that reaches its sink
+    stays there). For a ``follow`` goal the route ends at the merge; the scheduler appends
+    the mate's remaining cells.
     """
 
     def __call__(

@@ -58,6 +58,7 @@ class TimeExpandedView:
             blocked[max(b.x1, 0) : b.x2 + 1, max(b.y1, 0) : b.y2 + 1] = True
         self.blocked = blocked
         """``blocked[x, y]``: the cell lies in a blockage."""
+        self._neighbours: list[tuple[int, ...]] | None = None
 
     def in_array(self, cell: Cell) -> bool:
         """True if ``cell`` lies on the array."""
@@ -88,6 +89,25 @@ class TimeExpandedView:
         mask = self.start_block(d)
         return mask is not None and bool(mask[cell]) and bool(mask[prev])
 
+    def passable_mask(self, d: int) -> np.ndarray:
+        """``mask[x, y]``: cells droplet ``d`` may stand on (its own start blockage included).
+
+        Entering the start blockage from outside stays illegal; routers check that move.
+        """
+        start = self.start_block(d)
+        return ~self.blocked if start is None else ~self.blocked | start
+
+    def neighbours(self) -> list[tuple[int, ...]]:
+        """For each flat cell index ``x * height + y``: the flat indices of :meth:`moves`."""
+        if self._neighbours is None:
+            h = self.height
+            self._neighbours = [
+                tuple(nx * h + ny for nx, ny in self.moves((x, y)))
+                for x in range(self.width)
+                for y in range(self.height)
+            ]
+        return self._neighbours
+
     def moves(self, cell: Cell) -> list[Cell]:
         """The cells reachable in one cycle: stall, then the four neighbours on the array."""
         x, y = cell
@@ -116,18 +136,25 @@ def _near(a: Cell, b: Cell) -> bool:
     return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
 
 
+_OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
+
+
 class Reservations:
     """Exclusion zones imposed by routed droplets, over cycles 0..horizon+1.
 
     ``zone[t, x, y]`` counts the routed droplets whose 3x3 zone at t-1, t or t+1 covers
     ``(x, y)``; beyond the array's last cycle every routed droplet is parked, so later
-    cycles read the last slice.
+    cycles read the last slice. A route reserved with ``park=False`` (a droplet that waits at
+    its source until it is routed itself) ends with its last entry instead.
     """
 
     def __init__(self, view: TimeExpandedView):
         self.view = view
         self.routes: dict[int, list[Cell]] = {}
+        self.parked: dict[int, bool] = {}
         self.zone = np.zeros((view.horizon + 2, view.width, view.height), dtype=np.int16)
+        self._version = 0
+        self._masks: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
 
     @property
     def cycles(self) -> int:
@@ -137,39 +164,103 @@ class Reservations:
     def _grow(self, cycles: int) -> None:
         if cycles <= self.cycles:
             return
-        extra = np.repeat(self.zone[-1:], cycles - self.cycles, axis=0)
-        self.zone = np.concatenate([self.zone, extra], axis=0)
+        # Re-apply rather than repeat the last slice: un-parked holds must not be extended.
+        self.zone = np.zeros((cycles, self.view.width, self.view.height), dtype=np.int16)
+        for d, route in self.routes.items():
+            self._apply(route, +1, self.parked[d])
 
-    def _apply(self, route: Sequence[Cell], sign: int) -> None:
+    def _points(self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None):
+        """Flat indices into ``zone`` of the cells the route covers at cycles < its length,
+        and the parked tail: ``(idx, sink_or_None, first_tail_cycle)``."""
         w, h = self.view.width, self.view.height
-        n = self.cycles
-        for t in range(n):
-            cells = {route[min(s, len(route) - 1)] for s in (t - 1, t, t + 1) if s >= 0}
-            for x, y in cells:
-                self.zone[t, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
+        pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
+        length = len(pos)
+        m = min(n, length if park else length + 1)
+        t = np.arange(m, dtype=np.int64)
+        ts, cs = [], []
+        for off in (-1, 0, 1):
+            s = t + off
+            ok = s >= 0
+            if not park:
+                ok &= s < length
+            s = np.minimum(s[ok], length - 1)
+            if keep is not None:
+                k = keep[s]
+                ts.append(t[ok][k])
+                cs.append(pos[s[k]])
+            else:
+                ts.append(t[ok])
+                cs.append(pos[s])
+        tt = np.concatenate(ts)
+        cc = np.concatenate(cs)
+        xs = cc[:, 0][:, None] + _OFFSETS[:, 0][None, :]
+        ys = cc[:, 1][:, None] + _OFFSETS[:, 1][None, :]
+        tt = np.broadcast_to(tt[:, None], xs.shape)
+        inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+        idx = np.unique((tt[inside] * w + xs[inside]) * h + ys[inside])
+        sink = None
+        if park and length < n and (keep is None or keep[length - 1]):
+            sink = (int(pos[-1, 0]), int(pos[-1, 1]))
+        return idx, sink, length
 
-    def reserve(self, d: int, route: Sequence[Cell]) -> None:
-        """Add droplet ``d``'s route (it stays at its last cell afterwards)."""
+    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
+        w, h = self.view.width, self.view.height
+        idx, sink, first = self._points(route, park, self.cycles)
+        self.zone.reshape(-1)[idx] += sign
+        if sink is not None:
+            x, y = sink
+            self.zone[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
+        self._version += 1
+
+    def _cover(
+        self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Dense ``cover[t, x, y]`` of one route's zones for cycles < n."""
+        w, h = self.view.width, self.view.height
+        cover = np.zeros((n, w, h), dtype=bool)
+        idx, sink, first = self._points(route, park, n, keep)
+        cover.reshape(-1)[idx] = True
+        if sink is not None:
+            x, y = sink
+            cover[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] = True
+        return cover
+
+    def reserve(self, d: int, route: Sequence[Cell], park: bool = True) -> None:
+        """Add droplet ``d``'s route (it stays at its last cell afterwards unless not ``park``)."""
         if d in self.routes:
             raise ValueError(f"droplet {d} is already reserved; release it first")
+        if not route:
+            raise ValueError(f"empty route for droplet {d}")
         self._grow(len(route) + 2)
         self.routes[d] = list(route)
-        self._apply(route, +1)
+        self.parked[d] = park
+        self._apply(route, +1, park)
+
+    def hold(self, d: int, cell: Cell) -> None:
+        """Reserve droplet ``d`` at ``cell`` at cycle 0 only (it waits there, not yet routed)."""
+        self.reserve(d, [cell], park=False)
 
     def release(self, d: int) -> list[Cell]:
         """Remove droplet ``d``'s route (rip-up); returns it."""
         route = self.routes.pop(d)
-        self._apply(route, -1)
+        park = self.parked.pop(d)
+        self._apply(route, -1, park)
         return route
+
+    def _positions(self, j: int, t: int) -> list[Cell]:
+        route = self.routes[j]
+        n = len(route)
+        if self.parked[j]:
+            return [route[min(s, n - 1)] for s in (t - 1, t, t + 1) if s >= 0]
+        return [route[s] for s in (t - 1, t, t + 1) if 0 <= s < n]
 
     def _exempt_count(self, d: int, cell: Cell, t: int) -> int:
         """How many of the zones covering ``cell`` at ``t`` come from exempt droplets."""
         count = 0
-        for j, route in self.routes.items():
+        for j in self.routes:
             if j == d:
                 continue
-            near = [route[min(s, len(route) - 1)] for s in (t - 1, t, t + 1) if s >= 0]
-            hits = [c for c in near if _near(c, cell)]
+            hits = [c for c in self._positions(j, t) if _near(c, cell)]
             if hits and all(self.view.exempt(d, j, cell, c) for c in hits):
                 count += 1
         return count
@@ -189,15 +280,64 @@ class Reservations:
             return False
         return z == self._exempt_count(d, cell, t)
 
+    def allowed_masks(self, d: int) -> np.ndarray:
+        """``masks[t, x, y]`` for every cycle ``t < cycles`` (the last stands for all later).
+
+        The same as :meth:`allowed` cell by cell (blockages ignored), computed with numpy and
+        cached until the reservations change. Do not modify the returned array.
+        """
+        return self._cached(d)[0]
+
+    def park_masks(self, d: int) -> np.ndarray:
+        """``park[t, x, y]``: droplet ``d`` may be at ``(x, y)`` from cycle ``t`` on for good."""
+        return self._cached(d)[1]
+
+    def _cached(self, d: int) -> tuple[np.ndarray, np.ndarray]:
+        if d in self.routes:
+            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        hit = self._masks.get(d)
+        if hit is not None and hit[0] == self._version:
+            return hit[1], hit[2]
+        n = self.cycles
+        if self._has_mates(d):
+            z = self.zone.astype(np.int32)
+            z -= self._exempt_cover(d, n)
+            ok = z == 0
+        else:
+            ok = self.zone == 0
+        park = np.logical_and.accumulate(ok[::-1], axis=0)[::-1]
+        self._masks[d] = (self._version, ok, park)
+        return ok, park
+
+    def _exempt_cover(self, d: int, n: int) -> np.ndarray:
+        """How many covering zones at each (t, x, y) are exempt for droplet ``d``."""
+        view = self.view
+        me = view.droplets[d]
+        out = np.zeros((n, view.width, view.height), dtype=np.int32)
+        for j in self.routes:
+            if j == d:
+                continue
+            other = view.droplets[j]
+            route, park = self.routes[j], self.parked[j]
+            if other.net_index == me.net_index:
+                out += self._cover(route, park, n)
+            elif me.net.to_waste and other.net.to_waste and me.sink == other.sink:
+                sx, sy = me.sink
+                pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
+                in_box = (np.abs(pos[:, 0] - sx) <= 1) & (np.abs(pos[:, 1] - sy) <= 1)
+                if not in_box.any():
+                    continue
+                cover_in = self._cover(route, park, n, in_box)
+                cover_out = self._cover(route, park, n, ~in_box)
+                box = np.zeros((view.width, view.height), dtype=bool)
+                box[max(sx - 1, 0) : sx + 2, max(sy - 1, 0) : sy + 2] = True
+                out += cover_in & ~cover_out & box[None]
+        return out
+
     def allowed_mask(self, d: int, t: int) -> np.ndarray:
         """``mask[x, y]``: may droplet ``d`` be at ``(x, y)`` at cycle ``t``? (ignores blockages)"""
-        mask = self.zone[min(t, self.cycles - 1)] == 0
-        if self._has_mates(d):
-            for x, y in zip(*np.nonzero(~mask), strict=True):
-                if self.allowed(d, (int(x), int(y)), t):
-                    mask[x, y] = True
-        return mask
+        return self.allowed_masks(d)[min(t, self.cycles - 1)].copy()
 
     def can_park(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` arrive at ``cell`` at ``t`` and stay there for good?"""
-        return all(self.allowed(d, cell, s) for s in range(t, max(t + 2, self.cycles)))
+        return bool(self.park_masks(d)[min(t, self.cycles - 1), cell[0], cell[1]])

@@ -1,0 +1,366 @@
+"""Prioritised multi-droplet routing with a repair loop, generic over the per-droplet router.
+
+Nets are routed one after another through the :class:`~scheduler.view.Reservations`; each
+routed droplet becomes an obstacle in space-time for the later ones. Droplets not yet routed
+are held at their sources at cycle 0 so earlier ones keep clear of them. A 3-pin net routes
+one droplet to the sink, then the other with a ``follow`` goal: it meets its mate's route
+anywhere and rides along with it from the merge on.
+
+When a net cannot be routed by the deadline the repair loop runs, within the time budget:
+
+1. rip-up and reroute (concession): find the net's best route with only the waiting
+   droplets in the way, rip up the routed nets that conflict with it, route the failed net,
+   then route the ripped-up nets again (they concede the space they held);
+2. after too many rip-ups, restart with a new order: the failed net moves to the front,
+   then (orders already tried) random orders with it first, drawn from ``seed``;
+3. a router that is not complete (the ant colony) also gets start stalls: the droplet waits
+   ``k`` cycles at its source, then searches.
+
+A post-pass lowers the latest arrival: it asks for a solution with every arrival below the
+best one, starting with the latest net first, until that fails or the lower bound (every
+net alone on the chip) is met.
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> from scheduler.astar import AStarRouter
+>>> sub = Subproblem(1, (), (Net("a", ((0, 2),), (4, 2)), Net("b", ((2, 0),), (2, 4))))
+>>> p = Problem("cross", 5, 5, (sub,), 20)
+>>> sol = PrioritizedScheduler(AStarRouter()).solve(p, sub)
+>>> sol.routed, sol.latest_arrival
+(True, 8)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from scheduler.base import DropletRouter, Goal
+from scheduler.view import Reservations, TimeExpandedView
+
+__all__ = ["PrioritizedScheduler", "Unit", "initial_order", "routes_conflict"]
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One net to route: its index and its droplets' indices in the view (1 or 2)."""
+
+    net: int
+    droplets: tuple[int, ...]
+
+
+def _dist(a: Cell, b: Cell) -> int:
+    return abs(a[0] - b[0]) + abs(a[1] - b[1])
+
+
+def _units(view: TimeExpandedView) -> list[Unit]:
+    by_net: dict[int, list[int]] = {}
+    for d, drop in enumerate(view.droplets):
+        by_net.setdefault(drop.net_index, []).append(d)
+    return [Unit(n, tuple(ds)) for n, ds in sorted(by_net.items())]
+
+
+def initial_order(view: TimeExpandedView, units: list[Unit]) -> list[Unit]:
+    """The droplet-order heuristic.
+
+    Droplets that wait in place (source = sink) first, as they have no choice; then nets
+    whose sink lies in no other net's way (the bounding box of its pins, grown by one);
+    then by longest Manhattan distance first; then by net index.
+    """
+    boxes = {}
+    for u in units:
+        pins = [view.droplets[d].source for d in u.droplets] + [view.droplets[u.droplets[0]].sink]
+        xs, ys = [p[0] for p in pins], [p[1] for p in pins]
+        boxes[u.net] = (min(xs) - 1, min(ys) - 1, max(xs) + 1, max(ys) + 1)
+
+    def key(u: Unit) -> tuple:
+        sink = view.droplets[u.droplets[0]].sink
+        dist = max(_dist(view.droplets[d].source, sink) for d in u.droplets)
+        in_way = sum(
+            1
+            for v in units
+            if v.net != u.net
+            and boxes[v.net][0] <= sink[0] <= boxes[v.net][2]
+            and boxes[v.net][1] <= sink[1] <= boxes[v.net][3]
+        )
+        return (dist > 0, in_way, -dist, u.net)
+
+    return sorted(units, key=key)
+
+
+def routes_conflict(view: TimeExpandedView, i: int, ri: list[Cell], j: int, rj: list[Cell]) -> bool:
+    """True if droplets ``i`` and ``j`` on routes ``ri``, ``rj`` (parked after) break a rule."""
+    n = max(len(ri), len(rj)) + 1
+    li, lj = len(ri) - 1, len(rj) - 1
+    for t in range(n):
+        a = ri[min(t, li)]
+        for s in (t - 1, t, t + 1):
+            if s < 0:
+                continue
+            b = rj[min(s, lj)]
+            if abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1 and not view.exempt(i, j, a, b):
+                return True
+    return False
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+class PrioritizedScheduler:
+    """Routes a subproblem net by net with ``router``, repairing failures (module doc).
+
+    * ``time_limit``: seconds for one subproblem, repair and post-pass included (None: 10 s);
+    * ``seed``: for the random orders of the repair loop (and nothing else);
+    * ``improve``: run the post-pass that lowers the latest arrival;
+    * ``max_rips``: rip-ups per net before the loop restarts with a new order;
+    * ``max_restarts``: orders tried before giving up (besides the time limit);
+    * ``max_start_stalls``: start stalls tried for a router that is not complete.
+    """
+
+    def __init__(
+        self,
+        router: DropletRouter,
+        *,
+        time_limit: float | None = None,
+        seed: int = 0,
+        improve: bool = True,
+        max_rips: int = 3,
+        max_restarts: int = 30,
+        max_start_stalls: int = 4,
+    ):
+        self.router = router
+        self.time_limit = 10.0 if time_limit is None else float(time_limit)
+        self.seed = seed
+        self.improve = improve
+        self.max_rips = max_rips
+        self.max_restarts = max_restarts
+        self.max_start_stalls = max_start_stalls
+        self.complete = bool(getattr(router, "complete", False))
+        self.stats: dict[str, int] = {}
+
+    # -- one droplet, one net ---------------------------------------------------------------
+
+    def _route_droplet(
+        self, view: TimeExpandedView, res: Reservations, d: int, goal: Goal, deadline: int
+    ) -> list[Cell] | None:
+        start = view.droplets[d].source
+        self.stats["calls"] = self.stats.get("calls", 0) + 1
+        path = self.router(view, res, d, start, 0, goal, deadline)
+        if path is not None or self.complete:
+            return path
+        for k in range(1, self.max_start_stalls + 1):
+            if k > deadline or not res.allowed(d, start, k - 1):
+                break
+            path = self.router(view, res, d, start, k, goal, deadline)
+            if path is not None:
+                return [start] * k + path
+        return None
+
+    def _route_unit(
+        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int
+    ) -> dict[int, list[Cell]] | None:
+        """Route net ``u`` in ``res`` (its droplets' holds released) and reserve it."""
+        self._check_time()
+        for d in u.droplets:
+            if d in res.routes:
+                res.release(d)
+        sink = view.droplets[u.droplets[0]].sink
+        out = None
+        if len(u.droplets) == 1:
+            d = u.droplets[0]
+            r = self._route_droplet(view, res, d, Goal(sink), deadline)
+            if r is not None:
+                res.reserve(d, r)
+                out = {d: r}
+        else:
+            a, b = u.droplets
+            firsts = sorted((a, b), key=lambda d: (-_dist(view.droplets[d].source, sink), d))
+            for first in firsts:
+                second = b if first == a else a
+                ra = self._route_droplet(view, res, first, Goal(sink), deadline)
+                if ra is None:
+                    continue
+                res.reserve(first, ra)
+                goal = Goal(sink, follow=tuple(ra))
+                rb = self._route_droplet(view, res, second, goal, deadline)
+                if rb is None:
+                    res.release(first)
+                    continue
+                merge = len(rb) - 1
+                rb = list(rb) + list(ra[merge + 1 :])
+                res.reserve(second, rb)
+                out = {first: ra, second: rb}
+                break
+        if out is None:
+            for d in u.droplets:
+                res.hold(d, view.droplets[d].source)
+        return out
+
+    # -- the repair loop --------------------------------------------------------------------
+
+    def _check_time(self) -> None:
+        if time.perf_counter() > self._t_end:
+            raise _OutOfTime
+
+    def _attempt(
+        self, view: TimeExpandedView, units: list[Unit], order: list[Unit], deadline: int
+    ) -> tuple[dict[int, list[Cell]] | None, Unit | None, str]:
+        """Route in ``order`` with rip-up and reroute; returns (routes, None, "") or the net
+        that could not be placed and why."""
+        res = Reservations(view)
+        for d, drop in enumerate(view.droplets):
+            res.hold(d, drop.source)
+        routes: dict[int, list[Cell]] = {}
+        placed: dict[int, Unit] = {}
+        rank = {u.net: k for k, u in enumerate(order)}
+        pending = list(order)
+        rips: dict[int, int] = {}
+        while pending:
+            u = pending.pop(0)
+            got = self._route_unit(view, res, u, deadline)
+            if got is not None:
+                routes.update(got)
+                placed[u.net] = u
+                continue
+            # Concession: the net's own best route with only the waiting droplets around.
+            alone = Reservations(view)
+            for d, drop in enumerate(view.droplets):
+                if d not in u.droplets:
+                    alone.hold(d, drop.source)
+            ideal = self._route_unit(view, alone, u, deadline)
+            if ideal is None:
+                return None, u, "no route by the deadline even with the other nets ripped up"
+            if rips.get(u.net, 0) >= self.max_rips:
+                return None, u, "blocked by routed nets (rip-up limit reached)"
+            rips[u.net] = rips.get(u.net, 0) + 1
+            blockers = [
+                v
+                for v in placed.values()
+                if any(
+                    routes_conflict(view, i, ideal[i], j, routes[j])
+                    for i in u.droplets
+                    for j in v.droplets
+                )
+            ]
+            if not blockers:
+                return None, u, "no route found"
+            self.stats["rips"] = self.stats.get("rips", 0) + len(blockers)
+            for v in blockers:
+                for d in v.droplets:
+                    res.release(d)
+                    res.hold(d, view.droplets[d].source)
+                    del routes[d]
+                del placed[v.net]
+            pending = [u] + sorted(blockers, key=lambda v: rank[v.net]) + pending
+        return routes, None, ""
+
+    def _search(
+        self,
+        view: TimeExpandedView,
+        units: list[Unit],
+        order: list[Unit],
+        deadline: int,
+        rng: np.random.Generator,
+        max_restarts: int,
+    ) -> tuple[dict[int, list[Cell]] | None, list[Unit], str]:
+        """Restart :meth:`_attempt` with new orders until one routes every net."""
+        tried: set[tuple[int, ...]] = set()
+        reason = ""
+        for _ in range(max_restarts):
+            tried.add(tuple(u.net for u in order))
+            self.stats["restarts"] = self.stats.get("restarts", 0) + 1
+            routes, failed, why = self._attempt(view, units, order, deadline)
+            if routes is not None:
+                return routes, order, ""
+            reason = f"net {view.sub.nets[failed.net].name!r}: {why}"
+            if why.startswith("no route by the deadline even"):
+                break
+            nxt = [failed] + [v for v in order if v.net != failed.net]
+            tries = 0
+            while tuple(v.net for v in nxt) in tried and tries < 20:
+                rest = [v for v in order if v.net != failed.net]
+                perm = rng.permutation(len(rest))
+                nxt = [failed] + [rest[k] for k in perm]
+                tries += 1
+            order = nxt
+        return None, order, reason
+
+    # -- the whole subproblem ---------------------------------------------------------------
+
+    def solve(
+        self, problem: Problem, sub: Subproblem, deadline: int | None = None
+    ) -> SubproblemSolution:
+        """Route every net of ``sub``; ``deadline`` defaults to the view's horizon."""
+        t_start = time.perf_counter()
+        cpu0 = time.process_time()
+        self._t_end = t_start + self.time_limit
+        self.stats = {}
+        view = TimeExpandedView(problem, sub)
+        deadline = view.horizon if deadline is None else deadline
+        units = _units(view)
+        rng = np.random.default_rng(self.seed)
+        order = initial_order(view, units)
+        best: dict[int, list[Cell]] | None = None
+        reason = ""
+        try:
+            best, order, reason = self._search(view, units, order, deadline, rng, self.max_restarts)
+            if best is not None and self.improve:
+                best, order = self._improve(view, units, order, best, rng)
+        except _OutOfTime:
+            if best is None:
+                reason = reason or "time budget exhausted"
+                reason = f"{reason} (time budget of {self.time_limit:g} s exhausted)"
+        out = SubproblemSolution(index=sub.index, routed=best is not None)
+        out.cpu_time = time.process_time() - cpu0
+        if best is None:
+            out.status = "failed"
+            out.reason = reason or "no route found"
+            return out
+        out.status = "feasible"
+        for d, drop in enumerate(view.droplets):
+            out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, best[d]))
+        return out
+
+    def _lower_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
+        """The latest of the nets' arrivals each alone on the chip (a bound for A*)."""
+        bound = 0
+        for u in units:
+            sink = view.droplets[u.droplets[0]].sink
+            bound = max(bound, max(_dist(view.droplets[d].source, sink) for d in u.droplets))
+        if not self.complete:
+            return bound
+        for u in units:
+            res = Reservations(view)
+            got = self._route_unit(view, res, u, view.horizon)
+            if got is not None:
+                bound = max(bound, max(len(r) - 1 for r in got.values()))
+        return bound
+
+    def _improve(
+        self,
+        view: TimeExpandedView,
+        units: list[Unit],
+        order: list[Unit],
+        best: dict[int, list[Cell]],
+        rng: np.random.Generator,
+    ) -> tuple[dict[int, list[Cell]], list[Unit]]:
+        """Lower the latest arrival while the budget lasts (the post-pass)."""
+        bound = self._lower_bound(view, units)
+        latest = max(len(r) - 1 for r in best.values())
+        while latest > bound:
+            late = [u for u in order if max(len(best[d]) - 1 for d in u.droplets) == latest]
+            trial = late + [u for u in order if u not in late]
+            try:
+                got, trial, _ = self._search(
+                    view, units, trial, latest - 1, rng, max(2, len(units))
+                )
+            except _OutOfTime:
+                break
+            if got is None:
+                break
+            best, order = got, trial
+            latest = max(len(r) - 1 for r in best.values())
+        return best, order
