@@ -1,0 +1,475 @@
+"""The IACA per-droplet router: an ant colony on the time-expanded graph of one droplet.
+
+The improved ant colony algorithm (IACA) of "Smooth Path Planning of Mobile Robot Based on
+Improved Ant Colony Algorithm" searches a static grid. Here the ants walk the time-expanded
+graph instead: a state is ``(cell, t)``, a move is one of the four orthogonal steps or a
+stall, and a state is open iff the :class:`~scheduler.view.Reservations` allow it and the
+cell is passable. All ants of an iteration step in lock-step (every ant is at the same
+cycle), so one numpy operation moves the whole colony one cycle.
+
+* Heuristic, eq. (6): ``eta = phi + gamma``. ``phi = d_ig / (d_ij + d_jg)`` with ``d_ij = 1``
+  (one cycle, for a step and for a stall alike) and ``d`` the *time-to-go*: the BFS distance
+  around blockages to the sink (reservations ignored), or, when the goal follows a net-mate's
+  route, the earliest cycle at which the mate's route can be met. ``gamma`` is the turning
+  term of eq. (7) on the 4-connected labels N=1, E=3, S=5, W=7.
+* The stall keeps the heading (``gamma = 1``), costs one cycle like a step, and its
+  heuristic is scaled by ``stall_heuristic`` (< 1) so an ant stalls mainly when the steps
+  towards the goal are closed.
+* No tabu list is needed (``t`` grows, so states never repeat), but an ant may enter a cell
+  at most ``max_visits`` times (stalls do not count), and never a state from which the goal
+  cannot be reached by the current bound (the deadline, then the best arrival found).
+* Deposit ``Q / (x L + y T)`` (eqs. 8-9) with ``L`` the cycles used and ``T`` the turns; the
+  trails evaporate by ``rho`` and are clamped to MMAS limits (eq. 10).
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> from scheduler.base import Goal
+>>> from scheduler.view import Reservations, TimeExpandedView
+>>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (4, 2)),))
+>>> view = TimeExpandedView(Problem("p", 6, 6, (sub,), 20), sub)
+>>> path = AntRouter(seed=1)(view, Reservations(view), 0, (0, 0), 0, Goal((4, 2)), 20)
+>>> len(path) - 1, path[0], path[-1]
+(6, (0, 0), (4, 2))
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aco.heuristics import count_turns, path_score, turning_term
+from dmfb.model import Cell
+from scheduler.base import Goal
+from scheduler.view import Reservations, TimeExpandedView
+
+# Move k: 0 stall, then E, W, N, S in chip coordinates (y grows upwards), as view.STEPS.
+_DX = np.array([0, 1, -1, 0, 0], dtype=np.int64)
+_DY = np.array([0, 0, 0, 1, -1], dtype=np.int64)
+_LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
+"""Turn label of each step (1..8 clockwise from north, as in :mod:`aco.heuristics`)."""
+
+PHEROMONE_MODES = ("cell", "cell-time")
+
+_INF = np.float64(np.inf)
+
+
+def _bfs(free: np.ndarray, target: Cell) -> np.ndarray:
+    """4-connected BFS distances from ``target`` over ``free`` cells (inf where unreachable)."""
+    w, h = free.shape
+    dist = np.full((w, h), _INF)
+    dist[target] = 0.0
+    queue = deque([target])
+    while queue:
+        x, y = queue.popleft()
+        nd = dist[x, y] + 1.0
+        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if 0 <= nx < w and 0 <= ny < h and free[nx, ny] and dist[nx, ny] > nd:
+                dist[nx, ny] = nd
+                queue.append((nx, ny))
+    return dist
+
+
+def _pad(a: np.ndarray, value) -> np.ndarray:
+    """``a`` with a one-cell border of ``value`` on the two last axes (no bounds checks)."""
+    pad = [(0, 0)] * (a.ndim - 2) + [(1, 1), (1, 1)]
+    return np.pad(a, pad, constant_values=value)
+
+
+@dataclass
+class AntStats:
+    """Counters over all calls of one :class:`AntRouter` (for benchmarks and reports)."""
+
+    calls: int = 0
+    failures: int = 0
+    """Calls that returned None (no ant reached the goal by the deadline)."""
+    lower_bound_hits: int = 0
+    """Calls whose best arrival equals the unconstrained lower bound (stopped early)."""
+    iterations: int = 0
+    greedy_best: int = 0
+    """Calls whose best route is the greedy ant's first one (the colony found no better)."""
+    improved: int = 0
+    """Calls where the stochastic ants improved on the greedy ant's arrival or found one."""
+    seconds: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+class AntRouter:
+    """IACA on the time-expanded graph of one droplet; implements ``DropletRouter``.
+
+    Parameters (defaults in brackets):
+
+    * ``ants`` [12], ``iterations`` [12]: colony size and the most iterations per call.
+    * ``alpha`` [1], ``beta`` [6], ``rho`` [0.1], ``Q`` [10], ``x`` [1], ``y`` [1]: the paper's
+      pheromone/heuristic exponents, evaporation, deposit strength and eq. (9) weights.
+    * ``turn_mode`` ['paper']: eq. (7) as printed, or 'circular' (by turning angle).
+    * ``pheromone`` ['cell']: trails per (cell, move) shared by all cycles, or 'cell-time':
+      per (cycle, cell, move), i.e. on the edges of the time-expanded graph.
+    * ``stall_heuristic`` [0.5]: factor on a stall's ``eta``; ``max_visits`` [2]: how often
+      an ant may step into one cell; ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
+    * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
+      cycle instead of sampling it (the pseudo-random rule of ACS with q0 = 1); it gives the
+      colony a first bound. ``patience`` [3]: stop after this many iterations without a
+      better route. ``time_budget`` [1.0]: seconds per call. ``seed`` [0].
+
+    The colony stops early when its best arrival equals the lower bound ``t0 + d(start)``.
+    There is no exact fallback: if no ant reaches the goal the router returns None and the
+    scheduler's repair loop takes over (``stats.failures`` counts these).
+    """
+
+    def __init__(
+        self,
+        ants: int = 12,
+        iterations: int = 12,
+        alpha: float = 1.0,
+        beta: float = 6.0,
+        rho: float = 0.1,
+        Q: float = 10.0,
+        x: float = 1.0,
+        y: float = 1.0,
+        turn_mode: str = "paper",
+        pheromone: str = "cell",
+        stall_heuristic: float = 0.5,
+        max_visits: int = 2,
+        tau_ratio: float = 20.0,
+        greedy_ant: bool = True,
+        patience: int = 3,
+        time_budget: float = 1.0,
+        seed: int | None = 0,
+    ):
+        if pheromone not in PHEROMONE_MODES:
+            raise ValueError(f"pheromone must be one of {PHEROMONE_MODES}, not {pheromone!r}")
+        if ants < 1 or iterations < 1:
+            raise ValueError("ants and iterations must be at least 1")
+        turning_term(0, 1, turn_mode)  # validates the mode
+        self.ants = int(ants)
+        self.iterations = int(iterations)
+        self.alpha = float(alpha)
+        self.beta = float(beta)
+        self.rho = float(rho)
+        self.Q = float(Q)
+        self.x = float(x)
+        self.y = float(y)
+        self.turn_mode = turn_mode
+        self.pheromone = pheromone
+        self.stall_heuristic = float(stall_heuristic)
+        self.max_visits = int(max_visits)
+        self.tau_ratio = float(tau_ratio)
+        self.greedy_ant = bool(greedy_ant)
+        self.patience = int(patience)
+        self.time_budget = float(time_budget)
+        self.seed = seed
+        self.stats = AntStats()
+        # gamma[prev_label, k]: turning term of move k after heading prev_label (0 = none).
+        labels = np.arange(9)[:, None]
+        gamma = turning_term(labels, _LABEL[None, :], turn_mode)
+        gamma[:, 0] = 1.0  # a stall keeps the heading
+        self._gamma = gamma
+        self._dist_cache: dict = {}
+        self._dist_key: object = None
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style)."""
+        names = (
+            "ants iterations alpha beta rho Q x y turn_mode pheromone stall_heuristic "
+            "max_visits tau_ratio greedy_ant patience time_budget seed"
+        ).split()
+        return {n: getattr(self, n) for n in names}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"AntRouter({args})"
+
+    # -- distances -----------------------------------------------------------------------
+
+    def _distances(self, view: TimeExpandedView, free: np.ndarray, cell: Cell) -> np.ndarray:
+        """BFS time-to-go map to ``cell`` on ``free`` (cached per subproblem and free mask)."""
+        key = (id(view.sub), view.width, view.height)
+        if self._dist_key != key:
+            self._dist_cache = {}
+            self._dist_key = key
+        ck = (free.tobytes(), cell)
+        dist = self._dist_cache.get(ck)
+        if dist is None:
+            dist = _bfs(free, cell)
+            self._dist_cache[ck] = dist
+        return dist
+
+    def _time_to_go(self, view, free, goal: Goal, t0: int, bound: int) -> np.ndarray:
+        """``H[t - t0, x, y]``: a lower bound on the cycles from ``(x, y)`` at ``t`` to the goal.
+
+        For a sink it is the BFS distance (the same for every cycle). For a merge with a
+        mate's route ``f`` it is ``min {t' - t : t' >= t, dist(f[t'], (x, y)) <= t' - t}``,
+        the earliest interception, with the mate parked at ``f[-1]`` after its route.
+        """
+        if goal.follow is None:
+            return self._distances(view, free, goal.cell)[None]
+        follow = goal.follow
+        last = len(follow) - 1
+        d_last = self._distances(view, free, follow[last])
+        out = np.empty((bound - t0 + 1, view.width, view.height))
+        for t in range(t0, bound + 1):
+            best = np.maximum(d_last, max(last - t, 0))
+            for tp in range(t, min(last, bound + 1)):
+                k = tp - t
+                if k >= best.min():
+                    break
+                dk = self._distances(view, free, follow[tp])
+                best = np.where(dk <= k, np.minimum(best, k), best)
+            out[t - t0] = best
+        return out
+
+    # -- the router ----------------------------------------------------------------------
+
+    def __call__(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        d: int,
+        start: Cell,
+        t0: int,
+        goal: Goal,
+        deadline: int,
+    ) -> list[Cell] | None:
+        """Route droplet ``d`` from ``(start, t0)`` to ``goal`` by ``deadline``, or None."""
+        began = time.perf_counter()
+        self.stats.calls += 1
+        try:
+            path = self._route(view, res, d, tuple(start), int(t0), goal, int(deadline), began)
+        finally:
+            self.stats.seconds += time.perf_counter() - began
+        if path is None:
+            self.stats.failures += 1
+        return path
+
+    def _rng(self, view: TimeExpandedView, res: Reservations, d: int, start: Cell, t0: int):
+        # Seeded from the call's own data, not a running stream, so a subproblem gets the same
+        # routes whichever process routes it and whatever was routed before it.
+        reserved = sorted((j, len(r)) for j, r in res.routes.items())
+        key = [0 if self.seed is None else int(self.seed), view.sub.index, d, t0, *start]
+        key += [v for pair in reserved for v in pair]
+        if self.seed is None:
+            return np.random.default_rng()
+        return np.random.default_rng(key)
+
+    def _route(self, view, res, d, start, t0, goal, deadline, began) -> list[Cell] | None:
+        w, h = view.width, view.height
+        if goal.reached(res, d, start, t0):
+            return [start]
+        bound = int(deadline)
+        if bound <= t0:
+            return None
+        smask = view.start_block(d)
+        free = ~view.blocked
+        H = self._time_to_go(view, free if smask is None else free | smask, goal, t0, bound)
+        lb = t0 + H[0][start]
+        if not np.isfinite(lb) or lb > bound:
+            return None
+        lb = int(lb)
+        col = _Colony(self, view, res, d, start, t0, goal, bound, H, smask, free)
+
+        # Cells that do not count against used cells: reserved droplets' cells, pins.
+        known = np.zeros((w, h), dtype=bool)
+        for r in res.routes.values():
+            for c in r:
+                known[c] = True
+        for dr in view.droplets:
+            known[dr.source] = True
+            known[dr.sink] = True
+
+        rng = self._rng(view, res, d, start, t0)
+        tau = None  # uniform until the first deposit
+        tau_max = self.Q / (self.rho * path_score(max(lb - t0, 1), 0, self.x, self.y))
+        best = None  # (key, path, moves)
+        greedy_key = None
+        stale = 0
+        iters = 0
+        for it in range(self.iterations):
+            iters += 1
+            greedy = self.greedy_ant and it == 0
+            results = col.walk(bound, tau, rng, greedy)
+            improved = False
+            scored = []
+            for ant, path, flat, moves in results:
+                cells = {c for c in path if not known[c]}
+                turns = count_turns([c for i, c in enumerate(path) if i == 0 or c != path[i - 1]])
+                key = (len(path) - 1 + t0, len(cells), turns)
+                scored.append((key, flat, moves))
+                if greedy and ant == 0:
+                    greedy_key = key
+                if best is None or key < best[0]:
+                    best = (key, path)
+                    improved = True
+            if best is not None:
+                bound = min(bound, best[0][0])
+                tau_max = self.Q / (
+                    self.rho * path_score(best[0][0] - t0, best[0][2], self.x, self.y)
+                )
+            if best is not None and best[0][0] <= lb:
+                self.stats.lower_bound_hits += 1
+                break
+            stale = 0 if improved else stale + 1
+            if stale >= self.patience or time.perf_counter() - began > self.time_budget:
+                break
+            tau = self._deposit(tau, scored, col, t0, bound, tau_max)
+        self.stats.iterations += iters
+        if best is None:
+            return None
+        if greedy_key is not None and best[0] == greedy_key:
+            self.stats.greedy_best += 1
+        elif greedy_key is None or best[0][0] < greedy_key[0]:
+            self.stats.improved += 1
+        return best[1]
+
+    def _deposit(self, tau, scored, col, t0, bound, tau_max):
+        """Evaporate, add ``Q / (x L + y T)`` along each successful ant's moves, clamp."""
+        tau_min = tau_max / self.tau_ratio
+        if tau is None:
+            n = col.n_cells
+            shape = (n, 5) if self.pheromone == "cell" else (bound - t0 + 1, n, 5)
+            tau = np.full(shape, tau_max)
+        else:
+            tau *= 1.0 - self.rho
+        for key, flat, moves in scored:
+            amount = self.Q / path_score(key[0] - t0, key[2], self.x, self.y)
+            if self.pheromone == "cell":
+                np.add.at(tau, (flat[:-1], moves), amount)
+            else:
+                steps = np.arange(len(moves))
+                keep = steps < tau.shape[0]
+                np.add.at(tau, (steps[keep], flat[:-1][keep], moves[keep]), amount)
+        np.clip(tau, tau_min, tau_max, out=tau)
+        return tau
+
+
+class _Colony:
+    """The per-call tables of one droplet's search, on a flat padded grid.
+
+    Cell ``(x, y)`` is index ``(x + 1) * (h + 2) + (y + 1)``; the one-cell border is never
+    open, so neighbour lookups need no bounds checks.
+    """
+
+    def __init__(self, router, view, res, d, start, t0, goal, bound, H, smask, free):
+        self.r = router
+        w, h = view.width, view.height
+        self.h2 = h + 2
+        self.n_cells = (w + 2) * (h + 2)
+        self.off = np.array([0, self.h2, -self.h2, 1, -1], dtype=np.int64)  # stall E W N S
+        self.t0 = t0
+        self.start = self.flat(start)
+        cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
+        masks = getattr(res, "allowed_masks", None)
+        if masks is not None:  # cached by the reservations, exemptions included
+            allowed = masks(d)[cycles]
+        elif view.droplets[d].net.is_three_pin or view.droplets[d].net.to_waste:
+            allowed = np.stack([res.allowed_mask(d, int(t)) for t in range(t0, bound + 1)])
+        else:
+            allowed = res.zone[cycles] == 0
+        n = bound - t0 + 1
+        self.open = _pad(allowed & free[None], False).reshape(n, -1)
+        if smask is None:
+            self.block_open = self.inside = None
+        else:
+            self.block_open = _pad(allowed & smask[None], False).reshape(n, -1)
+            self.inside = _pad(smask, False).reshape(-1)
+        self.H = _pad(H, _INF).reshape(H.shape[0], -1)
+        self.static_h = H.shape[0] == 1
+        self.sink = self.flat(goal.cell)
+        if goal.follow is None:
+            sx, sy = goal.cell
+            if not goal.park:
+                self.goal_open = allowed[:, sx, sy].copy()
+            elif hasattr(res, "park_masks"):
+                self.goal_open = res.park_masks(d)[cycles, sx, sy]
+            else:
+                tail = [res.allowed(d, goal.cell, s) for s in range(res.cycles)]
+                park = np.logical_and.accumulate(np.array(tail[::-1]))[::-1]
+                self.goal_open = park[cycles]
+            self.target = np.full(n, self.sink, dtype=np.int64)
+            self.sink_open = self.goal_open
+        else:
+            self.target = np.array([self.flat(goal.target(t)) for t in range(t0, bound + 1)])
+            self.goal_open = np.ones(n, dtype=bool)
+            self.sink_open = self.target == self.sink
+        self.col_factor = np.array([router.stall_heuristic**router.beta, 1, 1, 1, 1])
+        self.gamma = router._gamma
+
+    def flat(self, cell: Cell) -> int:
+        """The flat padded index of ``cell``."""
+        return (cell[0] + 1) * self.h2 + cell[1] + 1
+
+    def cell(self, i: int) -> Cell:
+        """The cell of flat padded index ``i``."""
+        return (int(i) // self.h2 - 1, int(i) % self.h2 - 1)
+
+    def walk(self, bound, tau, rng, greedy):
+        """One iteration: the ants walk in lock-step until the first of them arrives.
+
+        Ants that would arrive later cannot beat it, so the iteration ends there; returns
+        ``(ant, path, flat path, moves)`` for each ant that arrived at that cycle.
+        """
+        r = self.r
+        m = r.ants
+        t0 = self.t0
+        pos = np.full(m, self.start, dtype=np.int64)
+        heading = np.zeros(m, dtype=np.int64)
+        active = np.ones(m, dtype=bool)
+        n = self.n_cells
+        visits = np.zeros(m * n, dtype=np.int16)
+        row = np.arange(m, dtype=np.int64) * n
+        visits[row + pos] = 1
+        hist_pos = [pos]
+        hist_k = []
+        off, col_factor, gamma = self.off, self.col_factor, self.gamma
+        beta, alpha, maxv = r.beta, r.alpha, r.max_visits
+        cell_tau = tau is not None and tau.ndim == 2
+        done = None
+        for t in range(t0, bound):
+            s = t - t0
+            cand = pos[:, None] + off
+            ok = self.open[s + 1][cand]
+            if self.inside is not None:
+                ok |= self.block_open[s + 1][cand] & self.inside[pos][:, None]
+            hs = self.H[0 if self.static_h else s + 1]
+            hj = hs[cand]
+            ok &= hj <= bound - t - 1
+            if not self.sink_open[s + 1]:
+                # A droplet may enter its sink only to stay (the validator's left-sink rule).
+                ok[:, 1:] &= cand[:, 1:] != self.sink
+            ok[:, 1:] &= visits[row[:, None] + cand[:, 1:]] < maxv
+            ok &= active[:, None]
+            hi = self.H[0 if self.static_h else s][pos]
+            weight = (hi[:, None] / (1.0 + hj) + gamma[heading]) ** beta * col_factor
+            if tau is not None:
+                tr = tau[pos] if cell_tau else tau[min(s, tau.shape[0] - 1), pos]
+                weight *= tr if alpha == 1.0 else tr**alpha
+            weight *= ok
+            cum = np.cumsum(weight, axis=1)
+            total = cum[:, -1]
+            active &= total > 0
+            if not active.any():
+                break
+            k = np.minimum((cum <= (rng.random(m) * total)[:, None]).sum(axis=1), 4)
+            if greedy and active[0]:
+                k[0] = int(np.argmax(weight[0]))
+            k *= active
+            pos = pos + off[k]
+            step = k > 0
+            heading = np.where(step, _LABEL[k], heading)
+            visits[row + pos] += step
+            hist_pos.append(pos)
+            hist_k.append(k)
+            done = active & (pos == self.target[s + 1]) & self.goal_open[s + 1]
+            if done.any():
+                break
+            done = None
+        if done is None:
+            return []
+        hp = np.stack(hist_pos)
+        hk = np.stack(hist_k)
+        out = []
+        for a in np.nonzero(done)[0]:
+            flat = hp[:, a].copy()
+            out.append((int(a), [self.cell(i) for i in flat], flat, hk[:, a].copy()))
+        return out
