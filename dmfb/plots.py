@@ -1,0 +1,450 @@
+"""Pictures of a subproblem: the array, blockages, pins and routes; GIF animations of a solution.
+
+matplotlib is imported here only (the commands import this module lazily) and only through
+its object API with the Agg canvas, so importing it never changes a user's pyplot backend.
+Every file is written atomically (a temp file in the same folder, then ``os.replace``).
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> p = Problem("tiny", 6, 5, (Subproblem(1, (), (Net("a", ((0, 0),), (5, 4)),)),))
+>>> ax = draw_problem(p, 1)
+>>> tuple(float(v) for v in ax.get_xlim())
+(-0.5, 5.5)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+from matplotlib.animation import PillowWriter
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
+
+from dmfb.errors import InputError
+from dmfb.model import Cell, DropletRoute, Problem, Solution, Subproblem, SubproblemSolution
+
+_BLOCK_FACE = "#b8b8b8"
+_GRID = "#d9d9d9"
+
+
+def droplet_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """``n`` distinguishable colours, one per droplet (tab10, then tab20)."""
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10" if n <= 10 else "tab20"]
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def _subproblem(problem: Problem, index: int) -> Subproblem:
+    try:
+        return problem.subproblem(index)
+    except KeyError as exc:
+        raise InputError(exc.args[0], file=problem.source or problem.name) from None
+
+
+def _routes(solution: Solution | None, index: int) -> SubproblemSolution | None:
+    if solution is None:
+        return None
+    for ss in solution.subproblems:
+        if ss.index == index:
+            return ss
+    raise InputError(
+        f"the solution has no subproblem {index} "
+        f"(it has {', '.join(str(s.index) for s in solution.subproblems) or 'none'})"
+    )
+
+
+def _new_axes(problem: Problem, extra_width: float = 0.0) -> Axes:
+    side = 6.0 * max(problem.width, problem.height) / 16
+    side = min(max(side, 4.5), 9.0)
+    scale = side / max(problem.width, problem.height)
+    fig = Figure(
+        figsize=(problem.width * scale + 0.8 + extra_width, problem.height * scale + 1.1),
+        layout="constrained",
+    )
+    FigureCanvasAgg(fig)
+    return fig.add_subplot(1, 1, 1)
+
+
+def _draw_chip(ax: Axes, problem: Problem, sub: Subproblem) -> None:
+    w, h = problem.width, problem.height
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(-0.5, h - 0.5)
+    ax.set_aspect("equal")
+    for x in range(w + 1):
+        ax.plot([x - 0.5, x - 0.5], [-0.5, h - 0.5], color=_GRID, lw=0.6, zorder=0)
+    for y in range(h + 1):
+        ax.plot([-0.5, w - 0.5], [y - 0.5, y - 0.5], color=_GRID, lw=0.6, zorder=0)
+    step = 1 if max(w, h) <= 16 else 2 if max(w, h) <= 32 else 4
+    ax.set_xticks(range(0, w, step))
+    ax.set_yticks(range(0, h, step))
+    ax.tick_params(labelsize=7, length=2)
+    for b in sub.blocks:
+        ax.add_patch(
+            Rectangle(
+                (b.x1 - 0.5, b.y1 - 0.5),
+                b.x2 - b.x1 + 1,
+                b.y2 - b.y1 + 1,
+                facecolor=_BLOCK_FACE,
+                edgecolor="#707070",
+                hatch="//",
+                lw=0.8,
+                zorder=1,
+            )
+        )
+        if b.name:
+            ax.text(
+                (b.x1 + b.x2) / 2,
+                (b.y1 + b.y2) / 2,
+                b.name,
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="#303030",
+                zorder=2,
+                bbox={"facecolor": "white", "alpha": 0.6, "lw": 0, "pad": 0.5},
+            )
+
+
+def _draw_pins(ax: Axes, sub: Subproblem, colors: Sequence, alpha: float = 1.0) -> None:
+    """Sources as circles, sinks as squares (``W`` on the waste reservoir), per net colour."""
+    k = 0
+    for net in sub.nets:
+        first = colors[k]
+        for src in net.sources:
+            ax.plot(
+                *src, marker="o", ms=9, mfc="white", mec=colors[k], mew=2.2, alpha=alpha, zorder=4
+            )
+            k += 1
+        ax.plot(
+            *net.sink, marker="s", ms=10, mfc=first, mec="black", mew=1.0, alpha=alpha, zorder=4
+        )
+        if net.to_waste:
+            ax.text(
+                *net.sink,
+                "W",
+                ha="center",
+                va="center",
+                fontsize=6,
+                color="white",
+                fontweight="bold",
+                zorder=5,
+                alpha=alpha,
+            )
+
+
+def _offsets(n: int) -> list[float]:
+    """Small per-droplet offsets so that routes over the same cells stay apart."""
+    if n <= 1:
+        return [0.0]
+    span = min(0.3, 0.06 * (n - 1))
+    return [-span / 2 + span * i / (n - 1) for i in range(n)]
+
+
+def _label(net: str, source: Cell, three_pin: bool) -> str:
+    return f"{net} from ({source[0]},{source[1]})" if three_pin else net
+
+
+def draw_problem(
+    problem: Problem,
+    sub_index: int,
+    solution: Solution | None = None,
+    ax: Axes | None = None,
+    *,
+    marks: int = 5,
+) -> Axes:
+    """Draw subproblem ``sub_index``: grid, blockages, sources (o), sinks (s), and routes.
+
+    With a solution each droplet's route is a line in its own colour, with its cycle number
+    at about ``marks`` points along it and at its arrival; stalls are rings.
+    """
+    sub = _subproblem(problem, sub_index)
+    ss = _routes(solution, sub_index)
+    drops = sub.droplets()
+    if ax is None:
+        ax = _new_axes(problem, extra_width=2.4)
+    colors = droplet_colors(max(len(drops), 1))
+    _draw_chip(ax, problem, sub)
+    _draw_pins(ax, sub, colors)
+    title = f"{problem.name} - subproblem {sub_index}: {len(sub.nets)} nets"
+    if ss is not None and not ss.routed:
+        title += " (not routed)"
+    if ss is not None and ss.routed:
+        title += f", latest arrival {ss.latest_arrival}"
+        order = {(d.net.name, tuple(d.source)): i for i, d in enumerate(drops)}
+        routes = sorted(ss.droplets, key=lambda r: order.get((r.net, tuple(r.source)), 99))
+        offs = _offsets(len(routes))
+        for n, r in enumerate(routes):
+            i = order.get((r.net, tuple(r.source)), n)
+            three = sum(1 for d in drops if d.net.name == r.net) == 2
+            _draw_route(
+                ax, r, colors[i % len(colors)], offs[n], marks, _label(r.net, r.source, three)
+            )
+        ax.legend(
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize=7,
+            frameon=False,
+            title="droplet: arrival",
+            title_fontsize=7,
+        )
+        key = "o source  \u25a0 sink (W waste)\nnumbers: cycle  rings: stalls"
+    else:
+        from matplotlib.lines import Line2D
+
+        handles = [
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="o",
+                ms=7,
+                mfc="white",
+                mec=colors[i],
+                mew=2,
+                label=f"{d.net.name}: ({d.source[0]},{d.source[1]}) -> ({d.sink[0]},{d.sink[1]})",
+            )
+            for i, d in enumerate(drops)
+        ]
+        if handles:
+            ax.legend(
+                handles=handles,
+                loc="upper left",
+                bbox_to_anchor=(1.01, 1.0),
+                fontsize=7,
+                frameon=False,
+                title="droplet: source -> sink",
+                title_fontsize=7,
+            )
+        key = "o source  \u25a0 sink (W waste)"
+    ax.text(
+        1.02,
+        0.0,
+        key + "\nhatched: blockage",
+        transform=ax.transAxes,
+        fontsize=6.5,
+        va="bottom",
+        ha="left",
+        color="#404040",
+    )
+    ax.set_title(title, fontsize=9)
+    return ax
+
+
+def _draw_route(
+    ax: Axes, r: DropletRoute, color: object, off: float, marks: int, label: str
+) -> None:
+    if not r.route:
+        return
+    xs = [c[0] + off for c in r.route]
+    ys = [c[1] + off for c in r.route]
+    ax.plot(
+        xs,
+        ys,
+        color=color,
+        lw=2.0,
+        alpha=0.9,
+        zorder=3,
+        solid_capstyle="round",
+        label=f"{label}: {r.arrival}",
+    )
+    stalls = [t for t in range(1, len(r.route)) if r.route[t] == r.route[t - 1]]
+    if stalls:
+        ax.plot(
+            [xs[t] for t in stalls],
+            [ys[t] for t in stalls],
+            ls="none",
+            marker="o",
+            ms=7,
+            mfc="none",
+            mec=color,
+            mew=1.2,
+            zorder=3,
+        )
+    every = max(1, math.ceil(r.arrival / max(marks, 1)))
+    # Multiples of `every`, and the arrival, unless a multiple sits right next to it.
+    shown = [t for t in range(every, r.arrival, every) if r.arrival - t > every / 2]
+    for t in [*shown, r.arrival] if r.arrival else []:
+        ax.annotate(
+            str(t),
+            (xs[t], ys[t]),
+            xytext=(3, 3),
+            textcoords="offset points",
+            fontsize=6.5,
+            color=color,
+            fontweight="bold",
+            zorder=6,
+            bbox={"facecolor": "white", "alpha": 0.7, "lw": 0, "pad": 0.3},
+        )
+
+
+def draw_frame(
+    problem: Problem,
+    solution: Solution,
+    sub_index: int,
+    t: int,
+    ax: Axes | None = None,
+    *,
+    conflicts: dict[int, set[str]] | None = None,
+) -> Axes:
+    """Draw cycle ``t``: each droplet as a disc, its 3x3 fluidic exclusion zone shaded.
+
+    ``conflicts`` maps a cycle to droplet labels in violation then (drawn with a red rim).
+    """
+    from dmfb.validate import droplet_label
+
+    sub = _subproblem(problem, sub_index)
+    ss = _routes(solution, sub_index)
+    drops = sub.droplets()
+    if ax is None:
+        ax = _new_axes(problem)
+    colors = droplet_colors(max(len(drops), 1))
+    _draw_chip(ax, problem, sub)
+    _draw_pins(ax, sub, colors, alpha=0.45)
+    order = {(d.net.name, tuple(d.source)): i for i, d in enumerate(drops)}
+    bad = (conflicts or {}).get(t, set())
+    routes = [r for r in (ss.droplets if ss else []) if r.route]
+    latest = max((r.arrival for r in routes), default=0)
+    drawn: set[tuple[str, Cell]] = set()
+    for n, r in enumerate(routes):
+        color = colors[order.get((r.net, tuple(r.source)), n) % len(colors)]
+        x, y = r.at(t)
+        past = r.route[: min(t, r.arrival) + 1]
+        ax.plot(
+            [c[0] for c in past], [c[1] for c in past], color=color, lw=1.0, alpha=0.5, zorder=3
+        )
+        if (r.net, (x, y)) in drawn:
+            continue  # the second droplet of a merged 3-pin net: drawn once, as the first
+        drawn.add((r.net, (x, y)))
+        ax.add_patch(
+            Rectangle(
+                (x - 1.5, y - 1.5),
+                3,
+                3,
+                facecolor=color,
+                alpha=0.16,
+                edgecolor=color,
+                lw=0.8,
+                ls="--",
+                zorder=2,
+            )
+        )
+        hit = droplet_label(r.net, r.source) in bad
+        ax.add_patch(
+            Circle(
+                (x, y),
+                0.38,
+                facecolor=color,
+                edgecolor="red" if hit else "black",
+                lw=2.2 if hit else 0.8,
+                zorder=5,
+            )
+        )
+    state = "" if t < latest else " (all arrived)"
+    ax.set_title(
+        f"{problem.name} - subproblem {sub_index}: cycle {t} of {latest}{state}", fontsize=9
+    )
+    return ax
+
+
+@contextmanager
+def _atomic_target(path: str | os.PathLike) -> Iterator[str]:
+    """A temp path next to ``path`` (same suffix) that replaces ``path`` on success."""
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError("no such directory for the output file", file=os.fspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.stem}.", suffix=target.suffix)
+    os.close(fd)
+    try:
+        yield tmp
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; an image is not
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_figure(ax: Axes, path: str | os.PathLike, *, dpi: int = 120) -> None:
+    """Write the figure holding ``ax`` to ``path`` (format from its suffix), atomically."""
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    with _atomic_target(path) as tmp:
+        ax.figure.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
+
+
+def save_show(
+    problem: Problem,
+    sub_index: int,
+    path: str | os.PathLike,
+    solution: Solution | None = None,
+    *,
+    dpi: int = 120,
+) -> None:
+    """Draw subproblem ``sub_index`` (with its routes if ``solution``) and write it to ``path``."""
+    save_figure(draw_problem(problem, sub_index, solution), path, dpi=dpi)
+
+
+def save_frame(
+    problem: Problem, solution: Solution, sub_index: int, t: int, path: str | os.PathLike
+) -> None:
+    """Write one animation frame (cycle ``t``) as a still image."""
+    save_figure(draw_frame(problem, solution, sub_index, t), path, dpi=100)
+
+
+def _conflicts(problem: Problem, solution: Solution, sub_index: int) -> dict[int, set[str]]:
+    from dmfb.validate import validate_subproblem
+
+    ss = _routes(solution, sub_index)
+    if ss is None or not ss.routed:
+        return {}
+    out: dict[int, set[str]] = {}
+    for v in validate_subproblem(problem, problem.subproblem(sub_index), ss.droplets):
+        if v.cycle is not None and v.rule in ("static", "dynamic", "blockage", "off-array"):
+            out.setdefault(v.cycle, set()).update(v.droplets)
+    return out
+
+
+def save_animation(
+    problem: Problem,
+    solution: Solution,
+    sub_index: int,
+    path: str | os.PathLike,
+    *,
+    fps: float = 2.0,
+    dpi: int = 80,
+    hold: int = 2,
+) -> int:
+    """Write a GIF of subproblem ``sub_index``, one frame per cycle; returns the frame count.
+
+    The last frame is held ``hold`` extra frames; droplets breaking a rule at a cycle get a
+    red rim in its frame.
+    """
+    sub = _subproblem(problem, sub_index)
+    ss = _routes(solution, sub_index)
+    if ss is None or not ss.routed:
+        raise InputError(
+            f"subproblem {sub.index} is not routed in the solution: nothing to animate"
+        )
+    latest = ss.latest_arrival
+    conflicts = _conflicts(problem, solution, sub_index)
+    ax = _new_axes(problem)
+    fig = ax.figure
+    frames = [*range(latest + 1), *([latest] * hold)]
+    writer = PillowWriter(fps=fps)
+    with _atomic_target(path) as tmp, writer.saving(fig, tmp, dpi):
+        for t in frames:
+            ax.clear()
+            draw_frame(problem, solution, sub_index, t, ax, conflicts=conflicts)
+            writer.grab_frame()
+            if fig.get_layout_engine() is not None:
+                fig.set_layout_engine("none")  # the first frame's layout serves every frame
+    return len(frames)
