@@ -4,9 +4,9 @@
 ``suite2/benchmark_7_minsik``, ``examples/entropy_fig1``) or a path, and detects the format
 from the content. Every write is atomic (a temp file in the same folder, then ``os.replace``).
 
->>> p = load_problem("in-vitro_1")
+>>> p = load_problem("in-vitro_2")
 >>> p.width, p.height, len(p.subproblems), p.timing_constraint
-(16, 16, 11, 20)
+(14, 14, 15, 20)
 >>> "suite2/benchmark_7_minsik" in bundled_names()
 True
 """

@@ -48,6 +48,8 @@ class Lines:
             if raw.strip() and not comment(raw.split())
         ]
         self._pos = 0
+        self.quirks: dict[str, list[int]] = {}
+        """Accepted typos: message -> line numbers (reported once per file)."""
 
     def peek(self) -> Line | None:
         """The next line without consuming it, or None at the end."""

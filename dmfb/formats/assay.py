@@ -46,12 +46,23 @@ def _keyword(lines: Lines, keyword: str, nvalues: int = 1, aliases: tuple[str, .
     head = line.words[0] if line.words else ""
     if head != keyword + ":":
         if head in aliases:
-            warn(f"'{head}' read as '{keyword}:'", lines.file, line.number)
+            _quirk(lines, f"'{head}' read as '{keyword}:'", line.number)
         else:
             raise lines.error(line, f"expected '{keyword}:', got {line.text.strip()!r}")
     values = parse_ints(line.words[1:], nvalues, lines, line,
                         f"'{keyword}:' followed by {nvalues} integer(s)")
     return line, values
+
+
+def _quirk(lines: Lines, message: str, number: int) -> None:
+    """Note an accepted typo; :func:`_warn_quirks` reports each kind once per file."""
+    lines.quirks.setdefault(message, []).append(number)
+
+
+def _warn_quirks(lines: Lines) -> None:
+    for message, numbers in lines.quirks.items():
+        also = f" (also line(s) {', '.join(map(str, numbers[1:]))})" if len(numbers) > 1 else ""
+        warn(message + also, lines.file, numbers[0])
 
 
 def _named(lines: Lines, keyword: str) -> tuple[Line, str]:
@@ -69,7 +80,7 @@ def _begin_end(lines: Lines, word: str, k: int) -> Line:
     if len(w) != 3 or w[0] != word or w[1] not in ("SUBPROBLEM", "SIBPROBLEM"):
         raise lines.error(line, f"expected '{word} SUBPROBLEM {k}', got {line.text.strip()!r}")
     if w[1] == "SIBPROBLEM":
-        warn(f"'{word} SIBPROBLEM' read as '{word} SUBPROBLEM'", lines.file, line.number)
+        _quirk(lines, f"'{word} SIBPROBLEM' read as '{word} SUBPROBLEM'", line.number)
     if w[2] != str(k):
         raise lines.error(line, f"expected '{word} SUBPROBLEM {k}', got {line.text.strip()!r}")
     return line
@@ -132,6 +143,7 @@ def read_assay(text: str, *, name: str = "", file: str | None = None) -> Problem
     if extra is not None:
         raise lines.error(extra, f"expected end of file after {count} subproblems "
                           f"(NUMSUBPROBLEMS: {count}), got {extra.text.strip()!r}")
+    _warn_quirks(lines)
     return Problem(name, width, height, tuple(subs), timing_constraint=deadline,
                    source=file or "")
 

@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 import re
@@ -93,53 +94,48 @@ def schema_errors(value: Any, schema: dict, root: dict | None = None,
 _TOKEN = re.compile(r'\s*("(?:[^"\\]|\\.)*"|[{}\[\]:,]|[^\s{}\[\]:,"]+)')
 
 
-def line_of(text: str, path: Path) -> int | None:
-    """The line where the value at ``path`` starts in the JSON ``text`` (None if not found)."""
+def line_map(text: str) -> dict[Path, int]:
+    """The line where each value starts in the JSON ``text``, by path (one pass)."""
     tokens = [(m.group(1), m.start(1)) for m in _TOKEN.finditer(text)]
+    out: dict[Path, int] = {}
+    newlines = [m.start() for m in re.finditer("\n", text)]
     pos = 0
 
-    def skip() -> None:
-        nonlocal pos
-        depth = 0
-        while pos < len(tokens):
-            tok = tokens[pos][0]
-            pos += 1
-            if tok in "{[":
-                depth += 1
-            elif tok in "}]":
-                depth -= 1
-            if depth == 0:
-                return
+    def line(offset: int) -> int:
+        return bisect.bisect_left(newlines, offset) + 1
 
-    def find(rest: Path) -> int | None:
+    def value(path: Path) -> None:
         nonlocal pos
-        if not rest:
-            return tokens[pos][1] if pos < len(tokens) else None
-        want = rest[0]
-        opener = tokens[pos][0] if pos < len(tokens) else ""
+        tok, offset = tokens[pos]
+        out[path] = line(offset)
         pos += 1
-        if opener == "{" and isinstance(want, str):
-            while pos < len(tokens) and tokens[pos][0] != "}":
+        if tok == "{":
+            while tokens[pos][0] != "}":
                 key = json.loads(tokens[pos][0])
-                pos += 2  # key and colon
-                if key == want:
-                    return find(rest[1:])
-                skip()
-                if pos < len(tokens) and tokens[pos][0] == ",":
+                pos += 2  # the key and its colon
+                value((*path, key))
+                if tokens[pos][0] == ",":
                     pos += 1
-        elif opener == "[" and isinstance(want, int):
-            for _ in range(want):
-                skip()
-                pos += 1  # comma
-            if pos < len(tokens) and tokens[pos][0] != "]":
-                return find(rest[1:])
-        return None
+            pos += 1
+        elif tok == "[":
+            i = 0
+            while tokens[pos][0] != "]":
+                value((*path, i))
+                i += 1
+                if tokens[pos][0] == ",":
+                    pos += 1
+            pos += 1
 
     try:
-        offset = find(path)
+        value(())
     except (ValueError, IndexError):
-        return None
-    return None if offset is None else text.count("\n", 0, offset) + 1
+        pass  # invalid JSON: keep what was mapped
+    return out
+
+
+def line_of(text: str, path: Path) -> int | None:
+    """The line where the value at ``path`` starts in the JSON ``text`` (None if not found)."""
+    return line_map(text).get(tuple(path))
 
 
 def _parse(text: str, kind: str, file: str | None) -> Any:
@@ -200,8 +196,10 @@ def problem_from_dict(doc: dict, *, file: str | None = None, text: str | None = 
     ``text`` (the JSON source) lets errors name their line.
     """
 
+    lines = line_map(text) if text is not None else {}
+
     def where(path: Path) -> int | None:
-        return line_of(text, path) if text is not None else None
+        return lines.get(path)
 
     subs = []
     seen: set[int] = set()
@@ -222,14 +220,14 @@ def problem_from_dict(doc: dict, *, file: str | None = None, text: str | None = 
                                  line=where((*base, "nets", ni, "source_names")))
             nets.append(Net(n["name"], tuple(_cell(c) for c in n["sources"]), _cell(n["sink"]),
                             names, n.get("sink_name", "")))
-        lines = SubLines(
+        lines_here = SubLines(
             header=where(base),
             blocks=[where((*base, "blocks", i)) for i in range(len(blocks))],
             sources=[[where((*base, "nets", i, "sources", k)) for k in range(len(n.sources))]
                      for i, n in enumerate(nets)],
             sinks=[where((*base, "nets", i, "sink")) for i in range(len(nets))],
-        ) if text is not None else SubLines()
-        check_subproblem(doc["width"], doc["height"], blocks, nets, lines, file,
+        )
+        check_subproblem(doc["width"], doc["height"], blocks, nets, lines_here, file,
                          f"subproblems[{si}] (index {s['index']}): ")
         subs.append(Subproblem(s["index"], blocks, tuple(nets), s.get("timing_constraint")))
     return Problem(doc["name"], doc["width"], doc["height"], tuple(subs),
@@ -260,6 +258,7 @@ def solution_to_dict(solution: Solution) -> dict:
                 "cpu_time": s.cpu_time,
                 "status": s.status,
                 "reason": s.reason,
+                "bound": getattr(s, "bound", None),
                 "droplets": [
                     {"net": d.net, "source": list(d.source), "sink": list(d.sink),
                      "route": [list(c) for c in d.route]}
@@ -286,10 +285,17 @@ def solution_from_dict(doc: dict) -> Solution:
                 reason=s.get("reason", ""),
                 droplets=[DropletRoute(d["net"], _cell(d["source"]), _cell(d["sink"]),
                                        [_cell(c) for c in d["route"]]) for d in s["droplets"]],
+                **_optional(s),
             )
             for s in doc["subproblems"]
         ],
     )
+
+
+def _optional(s: dict) -> dict:
+    """Fields newer than the model in use are passed only where the model has them."""
+    known = SubproblemSolution.__dataclass_fields__
+    return {k: s[k] for k in ("bound",) if k in known and s.get(k) is not None}
 
 
 def read_solution_json(text: str, *, file: str | None = None) -> Solution:
@@ -333,6 +339,7 @@ __all__ = [
     "PROBLEM_FORMAT",
     "SOLUTION_FORMAT",
     "field_name",
+    "line_map",
     "line_of",
     "problem_from_dict",
     "problem_to_dict",
