@@ -40,11 +40,14 @@ class SubproblemMetrics:
     cpu_time: float
     cells: frozenset[Cell] = field(default=frozenset(), repr=False)
     """The used cells themselves (not in :meth:`as_dict`)."""
+    visited: frozenset[Cell] = field(default=frozenset(), repr=False)
+    """Every cell a droplet occupies, pins included (not in :meth:`as_dict`)."""
 
     def as_dict(self) -> dict:
         """A JSON-ready dict of the figures."""
         d = asdict(self)
         d.pop("cells")
+        d.pop("visited")
         return d
 
 
@@ -66,8 +69,10 @@ class BenchmarkMetrics:
     used_cells_distinct: int
     """Distinct cells used over the whole assay (each subproblem's own pins not counted)."""
     used_cells_sum: int
+    cells_with_pins_distinct: int
+    """Distinct cells visited over the whole assay, sources and sinks included."""
     cells_with_pins_sum: int
-    """Sum over subproblems of distinct visited cells, pins included (DMFB_tool's assay count)."""
+    """Sum over subproblems of their distinct visited cells, pins included."""
     stalls: int
     moves: int
     cpu_time: float
@@ -124,6 +129,7 @@ def subproblem_metrics(ss: SubproblemSolution, sub: Subproblem | None = None) ->
         moves=moves,
         cpu_time=ss.cpu_time,
         cells=used,
+        visited=frozenset(visited),
     )
 
 
@@ -183,8 +189,10 @@ def summarize(
     latest = [m.latest_arrival for m in done if m.latest_arrival is not None]
     avg = [m.average_arrival for m in done if m.average_arrival is not None]
     union: set[Cell] = set()
+    union_all: set[Cell] = set()
     for m in done:
         union |= m.cells
+        union_all |= m.visited
     count = total if total is not None else len(per)
     return BenchmarkMetrics(
         problem=problem,
@@ -198,6 +206,7 @@ def summarize(
         average_arrival_mean=sum(avg) / len(avg) if avg else None,
         used_cells_distinct=len(union),
         used_cells_sum=sum(m.used_cells or 0 for m in done),
+        cells_with_pins_distinct=len(union_all),
         cells_with_pins_sum=sum(m.cells_with_pins or 0 for m in done),
         stalls=sum(m.stalls or 0 for m in done),
         moves=sum(m.moves or 0 for m in done),
@@ -226,8 +235,8 @@ TOTAL_COLUMNS = (
     ("latest_arrival_mean", "mean latest T"),
     ("average_arrival_mean", "mean avg T"),
     ("used_cells_distinct", "distinct cells"),
+    ("cells_with_pins_distinct", "distinct cells+pins"),
     ("used_cells_sum", "sum cells"),
-    ("cells_with_pins_sum", "sum cells+pins"),
     ("stalls", "stalls"),
     ("moves", "moves"),
     ("cpu_time", "CPU s"),

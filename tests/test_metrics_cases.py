@@ -117,6 +117,7 @@ def test_benchmark_totals():
     # s1 cells {(1,0),(2,0),(5,4)}; s2 cells {(1,2),(1,1),(1,0)}: union 5, sum 6
     assert b.used_cells_distinct == 5 and b.used_cells_sum == 6
     assert b.cells_with_pins_sum == 7 + 5
+    assert b.cells_with_pins_distinct == 10  # s2 adds (0,2) (1,2) (1,1)
     assert b.stalls == 1 and b.moves == 5 + 4
     assert b.cpu_time == pytest.approx(1.75)
     d = b.as_dict()

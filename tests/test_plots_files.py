@@ -65,7 +65,7 @@ def test_route_picture_has_one_line_per_droplet_and_cycle_marks():
 def test_gif_one_frame_per_cycle(tmp_path):
     p, s = small()
     out = tmp_path / "anim.gif"
-    n = plots.save_animation(p, s, 1, out, hold=0)
+    n = plots.save_animation(p, s, 1, out, hold=0, dpi=40)
     assert n == 7  # cycles 0..6
     with Image.open(out) as im:
         assert im.format == "GIF" and im.n_frames >= 6
