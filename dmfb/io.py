@@ -87,12 +87,9 @@ def load_problem(spec: str | os.PathLike) -> Problem:
     ``Problem.source`` is the path read (for bundled ones, ``bundled:NAME``).
     """
     path = os.fspath(spec)
-    if os.path.exists(path) or os.sep in path.replace("/", os.sep) and not bundled_resource(path):
-        if not os.path.exists(path):
-            raise InputError(f"no such file or bundled problem (try one of: "
-                             f"{_suggest(path)})", file=path)
-        return read_problem_text(read_text(path), name=Path(path).name.removesuffix(".in")
-                                 .removesuffix(".json"), file=path)
+    if os.path.exists(path):
+        name = Path(path).name.removesuffix(".in").removesuffix(".json")
+        return read_problem_text(read_text(path), name=name, file=path)
     resource = bundled_resource(path)
     if resource is None:
         raise InputError(f"no such file or bundled problem (try one of: {_suggest(path)})",

@@ -158,6 +158,19 @@ def test_writer_output_reads_back_and_is_stable():
     assert write_assay(read_assay(text, name="g")) == text
 
 
+def test_writer_rejects_names_it_cannot_write():
+    from dataclasses import replace
+
+    p = read_assay(GOOD, name="g")
+    sub = p.subproblems[0]
+    spaced = replace(p, subproblems=(replace(sub, nets=(replace(sub.nets[0], name="a b"),)),))
+    with pytest.raises(InputError, match="cannot write the name 'a b'"):
+        write_assay(spaced)
+    unnamed = replace(p, subproblems=(replace(sub, nets=(replace(sub.nets[0], name=""),)),))
+    with pytest.raises(InputError, match="cannot write the name ''"):
+        write_assay(unnamed)
+
+
 @settings(max_examples=150, deadline=None)
 @given(problems(assay=True))
 def test_round_trip(problem):

@@ -157,6 +157,13 @@ def write_assay(problem: Problem) -> str:
     if any(s.timing_constraint is not None for s in problem.subproblems):
         raise InputError("the assay format has no per-subproblem timing constraint; "
                          "save as JSON instead", file=problem.source or None)
+    for sub in problem.subproblems:
+        names = [b.name for b in sub.blocks] + [n.name for n in sub.nets] + [
+            x for n in sub.nets for x in (*n.source_names, n.sink_name)]
+        bad = [x for x in names if x != "".join(x.split())]
+        if bad or any(not n.name for n in sub.nets):
+            raise InputError(f"subproblem {sub.index}: the assay format cannot write the name "
+                             f"{(bad or [''])[0]!r} (names are one word); save as JSON instead")
     deadline = problem.timing_constraint if problem.timing_constraint is not None else 20
     out = [f"ARRAY: {problem.width} {problem.height}", f"TIME: {deadline + 1}",
            f"TIMECONSTRAINT: {deadline}", "", f"NUMSUBPROBLEMS: {len(problem.subproblems)}", ""]
