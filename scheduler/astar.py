@@ -4,9 +4,10 @@ States are ``(cell, cycle)``; every move (four steps or a stall) costs one cycle
 of a state is its cycle and A* returns the earliest arrival the reservations allow. The
 heuristic is exact on an empty chip and consistent:
 
-* fixed sink: ``f = next_park(t + manhattan(cell, sink))``, the first cycle at or after the
-  Manhattan bound at which the sink can be held for good (a parked droplet nearby may keep
-  it closed until later);
+* fixed sink: ``f = next_park(t + dist(cell, sink))``, the first cycle at or after the
+  distance bound at which the sink can be held for good (a parked droplet nearby may keep
+  it closed until later); ``dist`` is the BFS distance around blockages
+  (:meth:`~scheduler.view.TimeExpandedView.distances`), Manhattan for any other cell;
 * ``follow`` goal (merge with a net-mate's route ``m``): the earliest ``t' >= t`` with
   ``manhattan(cell, m[t']) <= t' - t``, the meeting time if nothing were in the way.
 
@@ -74,6 +75,48 @@ def _time_slices(arr: np.ndarray, cycles: int) -> np.ndarray:
     return np.concatenate([arr, extra], axis=0)
 
 
+def _static_from(ok_arr: np.ndarray) -> int:
+    """The first cycle from which every slice equals the last one (all droplets parked)."""
+    differs = (ok_arr != ok_arr[-1]).reshape(ok_arr.shape[0], -1).any(axis=1)
+    idx = np.flatnonzero(differs)
+    return int(idx[-1]) + 1 if idx.size else 0
+
+
+def _bfs(view: TimeExpandedView, free: list, inblock, target: int) -> list[int]:
+    """Fewest moves to ``target`` over ``free`` flat cells (-1: unreachable)."""
+    nbrs = view.neighbours()
+    dist = [-1] * len(free)
+    if not free[target]:
+        return dist
+    dist[target] = 0
+    frontier = [target]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            dv = dist[v] + 1
+            for u in nbrs[v]:
+                if dist[u] >= 0 or not free[u]:
+                    continue
+                if inblock is not None and inblock[v] and not inblock[u]:
+                    continue
+                dist[u] = dv
+                nxt.append(u)
+        frontier = nxt
+    return dist
+
+
+def _path(parent: dict[int, int], s: int, s0: int, ncell: int, h: int) -> list[Cell]:
+    out = []
+    while True:
+        x, y = divmod(s % ncell, h)
+        out.append((x, y))
+        if s == s0:
+            break
+        s = parent[s]
+    out.reverse()
+    return out
+
+
 def astar(
     view: TimeExpandedView,
     res: Reservations,
@@ -102,71 +145,146 @@ def astar(
     if not ok[s0]:
         return None
     sb = view.start_block(d)
-    inblock = sb.tobytes() if sb is not None else None
+    inblock = sb.reshape(-1).tolist() if sb is not None else None
     nbrs = view.neighbours()
     big = max(w + h, deadline) + 2
     span = cycles * ncell
     inf = cycles + 1
+    gx, gy = goal.cell
+    gc = gx * h + gy
+    limit = max_expansions if max_expansions is not None else span + 1
+    seen = bytearray(span)
+    seen[s0] = 1
+    parent: dict[int, int] = {}
+    expansions = 0
 
-    if goal.follow is None:
-        gx, gy = goal.cell
-        gc = gx * h + gy
-        if goal.park:
-            park = _time_slices(res.park_masks(d), cycles)[:, gx, gy] & ok_arr[:, gx, gy]
-        else:
-            park = ok_arr[:, gx, gy]
-        # nxt[k]: the first cycle >= k at which the goal may be taken (inf past the deadline).
-        nxt = [inf] * (cycles + big + 2)
-        best = inf
-        for k in range(cycles - 1, -1, -1):
-            if park[k]:
-                best = k
-            nxt[k] = best
-        if nxt[t0] > deadline:
-            return None
-        goal_at = park.tobytes()
-        hcell = [abs(x - gx) + abs(y - gy) for x in range(w) for y in range(h)]
+    if goal.follow is not None:
+        return _follow(
+            view, ok, ok_arr, inblock, goal.follow, s0, c0, t0, gc, cycles, deadline, limit
+        )
 
-        def fval(c: int, t: int) -> int:
-            return nxt[t + hcell[c]]
-
-        def done(c: int, t: int) -> bool:
-            return c == gc and goal_at[t] == 1
-
+    if goal.park:
+        park = _time_slices(res.park_masks(d), cycles)[:, gx, gy] & ok_arr[:, gx, gy]
     else:
-        follow = goal.follow
-        last = len(follow) - 1
-        tc = [follow[min(t, last)][0] * h + follow[min(t, last)][1] for t in range(cycles)]
-        fx = [follow[min(t, last)][0] for t in range(cycles)]
-        fy = [follow[min(t, last)][1] for t in range(cycles)]
-        memo: dict[int, int] = {}
+        park = ok_arr[:, gx, gy]
+    far = 2 * cycles + big  # a distance past any deadline: unreachable
+    # nxt[k]: the first cycle >= k at which the goal may be taken (inf past the deadline).
+    nxt = [inf] * (4 * cycles + 3 * big)
+    best = inf
+    for k in range(cycles - 1, -1, -1):
+        if park[k]:
+            best = k
+        nxt[k] = best
+    if nxt[t0] > deadline:
+        return None
+    goal_at = park.tobytes()
+    if goal.cell == view.droplets[d].sink:
+        hnear = [far if v < 0 else v for v in view.distances(d)]
+    else:
+        hnear = [abs(x - gx) + abs(y - gy) for x in range(w) for y in range(h)]
+    # From t_static on the masks no longer change (every routed droplet parked): there the
+    # BFS distance over the open cells is a stronger, still consistent, heuristic, and it
+    # cuts a hopeless search off at t_static instead of the deadline.
+    t_static = _static_from(ok_arr)
 
-        def fval(c: int, t: int) -> int:
-            key = t * ncell + c
-            got = memo.get(key)
-            if got is not None:
-                return got
-            x, y = divmod(c, h)
-            out = inf
-            for tp in range(t, cycles):
-                if abs(x - fx[tp]) + abs(y - fy[tp]) <= tp - t:
-                    out = tp
-                    break
-            memo[key] = out
-            return out
+    def static_h() -> list[int]:
+        if t_static >= cycles:
+            return hnear
+        if not goal_at[t_static]:
+            return [far] * ncell
+        free = ok_arr[t_static].reshape(-1).tolist()
+        dfin = _bfs(view, free, inblock, gc)
+        return [far if v < 0 else max(v, a) for v, a in zip(dfin, hnear, strict=True)]
 
-        def done(c: int, t: int) -> bool:
-            return c == tc[t]
+    hfar = static_h() if t0 >= t_static else None
+    if c0 == gc and not goal_at[t0]:
+        return None
+    h0 = (hfar if t0 >= t_static else hnear)[c0]
+    f0 = nxt[t0 + h0]
+    if f0 > deadline:
+        return None
+    heap = [(f0 * big + h0) * span + s0]
+    while heap:
+        s = heappop(heap) % span
+        t = s // ncell
+        c = s - t * ncell
+        if c == gc and goal_at[t]:
+            return _path(parent, s, s0, ncell, h)
+        expansions += 1
+        if expansions > limit:
+            return None
+        t1 = t + 1
+        if t1 >= cycles:
+            continue
+        base = t1 * ncell
+        if t1 >= t_static:
+            if hfar is None and expansions > ncell:
+                # Only a search that struggles pays for it. Every path to a state costs the
+                # same (its cycle), so switching to a larger admissible h keeps A* optimal.
+                hfar = static_h()
+            hrow = hnear if hfar is None else hfar
+        else:
+            hrow = hnear
+        for nc in nbrs[c]:
+            ns = base + nc
+            if seen[ns] or not ok[ns]:
+                continue
+            if nc == gc and not goal_at[t1]:
+                continue  # a droplet that reaches its sink stays there (rule 10)
+            if inblock is not None and inblock[nc] and not inblock[c]:
+                continue
+            hv = hrow[nc]
+            nf = nxt[t1 + hv]
+            if nf > deadline:
+                continue
+            seen[ns] = 1
+            parent[ns] = s
+            heappush(heap, (nf * big + hv) * span + ns)
+    return None
 
-        hcell = None
 
-    def hval(c: int, t: int) -> int:
-        if hcell is not None:
-            return hcell[c]
-        return fval(c, t) - t
+def _follow(
+    view: TimeExpandedView,
+    ok: bytes,
+    ok_arr: np.ndarray,
+    inblock,
+    follow: tuple[Cell, ...],
+    s0: int,
+    c0: int,
+    t0: int,
+    sink: int,
+    cycles: int,
+    deadline: int,
+    limit: int,
+) -> list[Cell] | None:
+    """A* to a merge with the mate's route ``follow`` (see the module docstring)."""
+    w, h = view.width, view.height
+    ncell = w * h
+    nbrs = view.neighbours()
+    span = cycles * ncell
+    inf = cycles + 1
+    big = max(w + h, deadline) + 2
+    last = len(follow) - 1
+    fx = [follow[min(t, last)][0] for t in range(cycles)]
+    fy = [follow[min(t, last)][1] for t in range(cycles)]
+    tc = [fx[t] * h + fy[t] for t in range(cycles)]
+    memo: dict[int, int] = {}
 
-    sink_c = goal.cell[0] * h + goal.cell[1]
-    if c0 == sink_c and not done(c0, t0):
+    def fval(c: int, t: int) -> int:
+        key = t * ncell + c
+        got = memo.get(key)
+        if got is not None:
+            return got
+        x, y = divmod(c, h)
+        out = inf
+        for tp in range(t, cycles):
+            if abs(x - fx[tp]) + abs(y - fy[tp]) <= tp - t:
+                out = tp
+                break
+        memo[key] = out
+        return out
+
+    if c0 == sink and tc[t0] != c0:
         return None
     f0 = fval(c0, t0)
     if f0 > deadline:
@@ -174,23 +292,14 @@ def astar(
     seen = bytearray(span)
     seen[s0] = 1
     parent: dict[int, int] = {}
-    heap = [((f0 * big + hval(c0, t0)) * span + s0)]
+    heap = [(f0 * big + f0 - t0) * span + s0]
     expansions = 0
-    limit = max_expansions if max_expansions is not None else span + 1
     while heap:
-        key = heappop(heap)
-        s = key % span
-        t, c = divmod(s, ncell)
-        if done(c, t):
-            out = []
-            while True:
-                x, y = divmod(s % ncell, h)
-                out.append((x, y))
-                if s == s0:
-                    break
-                s = parent[s]
-            out.reverse()
-            return out
+        s = heappop(heap) % span
+        t = s // ncell
+        c = s - t * ncell
+        if c == tc[t]:
+            return _path(parent, s, s0, ncell, h)
         expansions += 1
         if expansions > limit:
             return None
@@ -202,14 +311,14 @@ def astar(
             ns = base + nc
             if seen[ns] or not ok[ns]:
                 continue
+            if nc == sink and tc[t1] != nc:
+                continue  # entering the sink is only allowed as the merge
             if inblock is not None and inblock[nc] and not inblock[c]:
                 continue
-            if nc == sink_c and not done(nc, t1):
-                continue  # a droplet that reaches its sink stays there (rule 10)
             nf = fval(nc, t1)
             if nf > deadline:
                 continue
             seen[ns] = 1
             parent[ns] = s
-            heappush(heap, (nf * big + hval(nc, t1)) * span + ns)
+            heappush(heap, (nf * big + nf - t1) * span + ns)
     return None

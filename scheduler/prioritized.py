@@ -140,6 +140,7 @@ class PrioritizedScheduler:
         self.max_start_stalls = max_start_stalls
         self.complete = bool(getattr(router, "complete", False))
         self.stats: dict[str, int] = {}
+        self._mode = "start"
 
     # -- one droplet, one net ---------------------------------------------------------------
 
@@ -196,8 +197,16 @@ class PrioritizedScheduler:
                 break
         if out is None:
             for d in u.droplets:
-                res.hold(d, view.droplets[d].source)
+                self._hold(res, view, d)
         return out
+
+    def _hold(self, res: Reservations, view: TimeExpandedView, d: int) -> None:
+        """Hold a droplet not (or no longer) routed at its source: at cycle 0 only, or, in
+        the "wait" mode, parked there until it is routed."""
+        if self._mode == "wait":
+            res.reserve(d, [view.droplets[d].source])
+        else:
+            res.hold(d, view.droplets[d].source)
 
     # -- the repair loop --------------------------------------------------------------------
 
@@ -206,18 +215,25 @@ class PrioritizedScheduler:
             raise _OutOfTime
 
     def _attempt(
-        self, view: TimeExpandedView, units: list[Unit], order: list[Unit], deadline: int
+        self,
+        view: TimeExpandedView,
+        units: list[Unit],
+        order: list[Unit],
+        deadline: int,
+        mode: str = "start",
     ) -> tuple[dict[int, list[Cell]] | None, Unit | None, str]:
         """Route in ``order`` with rip-up and reroute; returns (routes, None, "") or the net
-        that could not be placed and why."""
+        that could not be placed and why. ``mode`` says how waiting droplets are held."""
+        self._mode = mode
         res = Reservations(view)
-        for d, drop in enumerate(view.droplets):
-            res.hold(d, drop.source)
+        for d in range(len(view.droplets)):
+            self._hold(res, view, d)
         routes: dict[int, list[Cell]] = {}
         placed: dict[int, Unit] = {}
         rank = {u.net: k for k, u in enumerate(order)}
         pending = list(order)
         rips: dict[int, int] = {}
+        after: dict[int, set[int]] = {}
         while pending:
             u = pending.pop(0)
             got = self._route_unit(view, res, u, deadline)
@@ -225,12 +241,38 @@ class PrioritizedScheduler:
                 routes.update(got)
                 placed[u.net] = u
                 continue
+            if mode == "wait":
+                # First let the waiting droplets in the way go before u, keeping the routed.
+                self._mode = "start"
+                part = Reservations(view)
+                # The nets u was moved ahead of keep waiting at their sources.
+                stay = {d for v in units if v.net in after.get(u.net, ()) for d in v.droplets}
+                for d in range(len(view.droplets)):
+                    if d in routes:
+                        part.reserve(d, routes[d])
+                    elif d in stay:
+                        part.reserve(d, [view.droplets[d].source])
+                    elif d not in u.droplets:
+                        part.hold(d, view.droplets[d].source)
+                way = self._route_unit(view, part, u, deadline)
+                self._mode = mode
+                if way is not None and rips.get(u.net, 0) < self.max_rips:
+                    waiting = self._in_way(view, u, way, pending)
+                    if waiting:
+                        rips[u.net] = rips.get(u.net, 0) + 1
+                        for v in waiting:
+                            after.setdefault(v.net, set()).update({u.net}, after.get(u.net, ()))
+                        rest = [v for v in pending if v not in waiting]
+                        pending = waiting + [u] + rest
+                        continue
             # Concession: the net's own best route with only the waiting droplets around.
+            self._mode = "start"
             alone = Reservations(view)
             for d, drop in enumerate(view.droplets):
                 if d not in u.droplets:
                     alone.hold(d, drop.source)
             ideal = self._route_unit(view, alone, u, deadline)
+            self._mode = mode
             if ideal is None:
                 return None, u, "no route by the deadline even with the other nets ripped up"
             if rips.get(u.net, 0) >= self.max_rips:
@@ -245,17 +287,37 @@ class PrioritizedScheduler:
                     for j in v.droplets
                 )
             ]
-            if not blockers:
+            waiting = []
+            if mode == "wait":
+                # Droplets still parked at their sources in the way go first.
+                waiting = self._in_way(view, u, ideal, pending)
+            if not blockers and not waiting:
                 return None, u, "no route found"
             self.stats["rips"] = self.stats.get("rips", 0) + len(blockers)
             for v in blockers:
                 for d in v.droplets:
                     res.release(d)
-                    res.hold(d, view.droplets[d].source)
+                    self._hold(res, view, d)
                     del routes[d]
                 del placed[v.net]
-            pending = [u] + sorted(blockers, key=lambda v: rank[v.net]) + pending
+            rest = [v for v in pending if v not in waiting]
+            pending = waiting + [u] + sorted(blockers, key=lambda v: rank[v.net]) + rest
         return routes, None, ""
+
+    @staticmethod
+    def _in_way(
+        view: TimeExpandedView, u: Unit, way: dict[int, list[Cell]], pending: list[Unit]
+    ) -> list[Unit]:
+        """The waiting nets whose droplets, parked at their sources, block ``way``."""
+        return [
+            v
+            for v in pending
+            if any(
+                routes_conflict(view, i, way[i], j, [view.droplets[j].source])
+                for i in u.droplets
+                for j in v.droplets
+            )
+        ]
 
     def _search(
         self,
@@ -266,24 +328,28 @@ class PrioritizedScheduler:
         rng: np.random.Generator,
         max_restarts: int,
     ) -> tuple[dict[int, list[Cell]] | None, list[Unit], str]:
-        """Restart :meth:`_attempt` with new orders until one routes every net."""
+        """Restart :meth:`_attempt` with new orders until one routes every net.
+
+        Each order is tried with waiting droplets held at cycle 0 only, then held parked at
+        their sources until routed (which settles droplets queued in a corridor)."""
         tried: set[tuple[int, ...]] = set()
         reason = ""
-        for _ in range(max_restarts):
+        for _ in range(max(1, max_restarts // 2)):
             tried.add(tuple(u.net for u in order))
-            self.stats["restarts"] = self.stats.get("restarts", 0) + 1
-            routes, failed, why = self._attempt(view, units, order, deadline)
-            if routes is not None:
-                return routes, order, ""
-            reason = f"net {view.sub.nets[failed.net].name!r}: {why}"
-            if why.startswith("no route by the deadline even"):
-                break
-            nxt = [failed] + [v for v in order if v.net != failed.net]
+            failed = None
+            for mode in ("start", "wait"):
+                self.stats["restarts"] = self.stats.get("restarts", 0) + 1
+                routes, failed, why = self._attempt(view, units, order, deadline, mode)
+                if routes is not None:
+                    return routes, order, ""
+                reason = f"net {view.sub.nets[failed.net].name!r}: {why}"
+                if why.startswith("no route by the deadline even"):
+                    return None, order, reason
+            rest = [v for v in order if v.net != failed.net]
+            nxt = [failed] + rest
             tries = 0
             while tuple(v.net for v in nxt) in tried and tries < 20:
-                rest = [v for v in order if v.net != failed.net]
-                perm = rng.permutation(len(rest))
-                nxt = [failed] + [rest[k] for k in perm]
+                nxt = [failed] + [rest[k] for k in rng.permutation(len(rest))]
                 tries += 1
             order = nxt
         return None, order, reason

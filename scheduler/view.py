@@ -35,6 +35,10 @@ STEPS: tuple[Cell, ...] = ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
 """Stall first, then the four orthogonal steps."""
 
 
+_NEIGHBOURS: dict[tuple[int, int], list[tuple[int, ...]]] = {}
+"""Neighbour tables by array size (they depend on nothing else)."""
+
+
 class TimeExpandedView:
     """Cells, moves and droplets of one subproblem, with a horizon in cycles.
 
@@ -59,6 +63,7 @@ class TimeExpandedView:
         self.blocked = blocked
         """``blocked[x, y]``: the cell lies in a blockage."""
         self._neighbours: list[tuple[int, ...]] | None = None
+        self._distances: dict[int, list[int]] = {}
 
     def in_array(self, cell: Cell) -> bool:
         """True if ``cell`` lies on the array."""
@@ -97,15 +102,51 @@ class TimeExpandedView:
         start = self.start_block(d)
         return ~self.blocked if start is None else ~self.blocked | start
 
+    def distances(self, d: int) -> list[int]:
+        """Per flat cell ``x * height + y``: the fewest moves from it to droplet ``d``'s sink
+        around blockages, other droplets ignored (``-1``: unreachable). Cached."""
+        got = self._distances.get(d)
+        if got is not None:
+            return got
+        h = self.height
+        ok = self.passable_mask(d).reshape(-1).tolist()
+        start = self.start_block(d)
+        inblock = start.reshape(-1).tolist() if start is not None else None
+        nbrs = self.neighbours()
+        sx, sy = self.droplets[d].sink
+        dist = [-1] * (self.width * h)
+        src = sx * h + sy
+        if ok[src]:
+            dist[src] = 0
+            frontier = [src]
+            while frontier:
+                nxt = []
+                for v in frontier:
+                    dv = dist[v] + 1
+                    for u in nbrs[v]:
+                        # u -> v must be a legal move: no entering the start block from outside.
+                        if dist[u] >= 0 or not ok[u]:
+                            continue
+                        if inblock is not None and inblock[v] and not inblock[u]:
+                            continue
+                        dist[u] = dv
+                        nxt.append(u)
+                frontier = nxt
+        self._distances[d] = dist
+        return dist
+
     def neighbours(self) -> list[tuple[int, ...]]:
         """For each flat cell index ``x * height + y``: the flat indices of :meth:`moves`."""
         if self._neighbours is None:
-            h = self.height
-            self._neighbours = [
-                tuple(nx * h + ny for nx, ny in self.moves((x, y)))
-                for x in range(self.width)
-                for y in range(self.height)
-            ]
+            key = (self.width, self.height)
+            if key not in _NEIGHBOURS:
+                h = self.height
+                _NEIGHBOURS[key] = [
+                    tuple(nx * h + ny for nx, ny in self.moves((x, y)))
+                    for x in range(self.width)
+                    for y in range(self.height)
+                ]
+            self._neighbours = _NEIGHBOURS[key]
         return self._neighbours
 
     def moves(self, cell: Cell) -> list[Cell]:
