@@ -274,7 +274,7 @@ class PrioritizedScheduler:
             ideal = self._route_unit(view, alone, u, deadline)
             self._mode = mode
             if ideal is None:
-                return None, u, "no route by the deadline even with the other nets ripped up"
+                return None, u, f"no route by cycle {deadline} even with the other nets ripped up"
             if rips.get(u.net, 0) >= self.max_rips:
                 return None, u, "blocked by routed nets (rip-up limit reached)"
             rips[u.net] = rips.get(u.net, 0) + 1
@@ -343,7 +343,7 @@ class PrioritizedScheduler:
                 if routes is not None:
                     return routes, order, ""
                 reason = f"net {view.sub.nets[failed.net].name!r}: {why}"
-                if why.startswith("no route by the deadline even"):
+                if why.startswith("no route by cycle"):
                     return None, order, reason
             rest = [v for v in order if v.net != failed.net]
             nxt = [failed] + rest
@@ -377,8 +377,8 @@ class PrioritizedScheduler:
                 best, order = self._improve(view, units, order, best, rng)
         except _OutOfTime:
             if best is None:
-                reason = reason or "time budget exhausted"
-                reason = f"{reason} (time budget of {self.time_limit:g} s exhausted)"
+                spent = f"time budget of {self.time_limit:g} s exhausted"
+                reason = f"{reason}; {spent}" if reason else spent
         out = SubproblemSolution(index=sub.index, routed=best is not None)
         out.cpu_time = time.process_time() - cpu0
         if best is None:
