@@ -34,47 +34,53 @@ cycle), so one numpy operation moves the whole colony one cycle.
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from aco.heuristics import count_turns, path_score, turning_term
+from aco.heuristics import direction_term, path_score, turning_term
 from dmfb.model import Cell
 from scheduler.base import Goal
 from scheduler.view import Reservations, TimeExpandedView
 
 # Move k: 0 stall, then E, W, N, S in chip coordinates (y grows upwards), as view.STEPS.
-_DX = np.array([0, 1, -1, 0, 0], dtype=np.int64)
-_DY = np.array([0, 0, 0, 1, -1], dtype=np.int64)
 _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
 """Turn label of each step (1..8 clockwise from north, as in :mod:`aco.heuristics`)."""
 
 PHEROMONE_MODES = ("cell", "cell-time")
+DIRECTION_MODES = ("scaled", "paper")
 
 _INF = np.float64(np.inf)
 
 
 def _bfs(free: np.ndarray, target: Cell) -> np.ndarray:
     """4-connected BFS distances from ``target`` over ``free`` cells (inf where unreachable)."""
-    w, h = free.shape
-    dist = np.full((w, h), _INF)
+    dist = np.full(free.shape, _INF)
+    front = np.zeros(free.shape, dtype=bool)
+    front[target] = True
+    seen = front.copy()
     dist[target] = 0.0
-    queue = deque([target])
-    while queue:
-        x, y = queue.popleft()
-        nd = dist[x, y] + 1.0
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < w and 0 <= ny < h and free[nx, ny] and dist[nx, ny] > nd:
-                dist[nx, ny] = nd
-                queue.append((nx, ny))
-    return dist
+    k = 0.0
+    while True:
+        nxt = np.zeros_like(front)
+        nxt[1:] |= front[:-1]
+        nxt[:-1] |= front[1:]
+        nxt[:, 1:] |= front[:, :-1]
+        nxt[:, :-1] |= front[:, 1:]
+        nxt &= free & ~seen
+        if not nxt.any():
+            return dist
+        k += 1.0
+        dist[nxt] = k
+        seen |= nxt
+        front = nxt
 
 
 def _pad(a: np.ndarray, value) -> np.ndarray:
     """``a`` with a one-cell border of ``value`` on the two last axes (no bounds checks)."""
-    pad = [(0, 0)] * (a.ndim - 2) + [(1, 1), (1, 1)]
-    return np.pad(a, pad, constant_values=value)
+    out = np.full(a.shape[:-2] + (a.shape[-2] + 2, a.shape[-1] + 2), value, dtype=a.dtype)
+    out[..., 1:-1, 1:-1] = a
+    return out
 
 
 @dataclass
@@ -120,7 +126,7 @@ class AntRouter:
 
     def __init__(
         self,
-        ants: int = 12,
+        ants: int = 24,
         iterations: int = 12,
         alpha: float = 1.0,
         beta: float = 6.0,
@@ -129,9 +135,10 @@ class AntRouter:
         x: float = 1.0,
         y: float = 1.0,
         turn_mode: str = "paper",
+        direction: str = "scaled",
         pheromone: str = "cell",
-        stall_heuristic: float = 0.5,
-        max_visits: int = 2,
+        stall_heuristic: float = 0.8,
+        max_visits: int | None = None,
         tau_ratio: float = 20.0,
         greedy_ant: bool = True,
         patience: int = 3,
@@ -152,9 +159,12 @@ class AntRouter:
         self.x = float(x)
         self.y = float(y)
         self.turn_mode = turn_mode
+        if direction not in DIRECTION_MODES:
+            raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
+        self.direction = direction
         self.pheromone = pheromone
         self.stall_heuristic = float(stall_heuristic)
-        self.max_visits = int(max_visits)
+        self.max_visits = None if max_visits is None else int(max_visits)
         self.tau_ratio = float(tau_ratio)
         self.greedy_ant = bool(greedy_ant)
         self.patience = int(patience)
@@ -167,12 +177,11 @@ class AntRouter:
         gamma[:, 0] = 1.0  # a stall keeps the heading
         self._gamma = gamma
         self._dist_cache: dict = {}
-        self._dist_key: object = None
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = (
-            "ants iterations alpha beta rho Q x y turn_mode pheromone stall_heuristic "
+            "ants iterations alpha beta rho Q x y turn_mode direction pheromone stall_heuristic "
             "max_visits tau_ratio greedy_ant patience time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
@@ -184,14 +193,12 @@ class AntRouter:
     # -- distances -----------------------------------------------------------------------
 
     def _distances(self, view: TimeExpandedView, free: np.ndarray, cell: Cell) -> np.ndarray:
-        """BFS time-to-go map to ``cell`` on ``free`` (cached per subproblem and free mask)."""
-        key = (id(view.sub), view.width, view.height)
-        if self._dist_key != key:
-            self._dist_cache = {}
-            self._dist_key = key
-        ck = (free.tobytes(), cell)
+        """BFS time-to-go map to ``cell`` on ``free`` (cached by free mask and cell)."""
+        ck = (free.shape, free.tobytes(), cell)
         dist = self._dist_cache.get(ck)
         if dist is None:
+            if len(self._dist_cache) > 512:
+                self._dist_cache.clear()
             dist = _bfs(free, cell)
             self._dist_cache[ck] = dist
         return dist
@@ -211,9 +218,10 @@ class AntRouter:
         out = np.empty((bound - t0 + 1, view.width, view.height))
         for t in range(t0, bound + 1):
             best = np.maximum(d_last, max(last - t, 0))
+            worst = best[np.isfinite(best)].max(initial=0.0)
             for tp in range(t, min(last, bound + 1)):
                 k = tp - t
-                if k >= best.min():
+                if k >= worst:  # no cell can meet the mate sooner than this
                     break
                 dk = self._distances(view, free, follow[tp])
                 best = np.where(dk <= k, np.minimum(best, k), best)
@@ -245,13 +253,13 @@ class AntRouter:
 
     def _rng(self, view: TimeExpandedView, res: Reservations, d: int, start: Cell, t0: int):
         # Seeded from the call's own data, not a running stream, so a subproblem gets the same
-        # routes whichever process routes it and whatever was routed before it.
-        reserved = sorted((j, len(r)) for j, r in res.routes.items())
-        key = [0 if self.seed is None else int(self.seed), view.sub.index, d, t0, *start]
-        key += [v for pair in reserved for v in pair]
+        # routes whichever process routes it and whatever was routed before it. (A tuple of
+        # ints hashes the same in every Python process.)
         if self.seed is None:
             return np.random.default_rng()
-        return np.random.default_rng(key)
+        held = sum(len(r) * (j + 1) for j, r in res.routes.items())
+        key = hash((int(self.seed), view.sub.index, d, t0, *start, len(res.routes), held))
+        return np.random.Generator(np.random.PCG64(key & 0x7FFF_FFFF_FFFF_FFFF))
 
     def _route(self, view, res, d, start, t0, goal, deadline, began) -> list[Cell] | None:
         w, h = view.width, view.height
@@ -270,38 +278,40 @@ class AntRouter:
         col = _Colony(self, view, res, d, start, t0, goal, bound, H, smask, free)
 
         # Cells that do not count against used cells: reserved droplets' cells, pins.
-        known = np.zeros((w, h), dtype=bool)
+        known = np.zeros((w + 2, h + 2), dtype=bool)
         for r in res.routes.values():
-            for c in r:
-                known[c] = True
+            xy = np.asarray(r, dtype=np.int64).reshape(-1, 2) + 1
+            known[xy[:, 0], xy[:, 1]] = True
         for dr in view.droplets:
-            known[dr.source] = True
-            known[dr.sink] = True
+            known[dr.source[0] + 1, dr.source[1] + 1] = True
+            known[dr.sink[0] + 1, dr.sink[1] + 1] = True
+        known = known.reshape(-1)
 
         rng = self._rng(view, res, d, start, t0)
         tau = None  # uniform until the first deposit
         tau_max = self.Q / (self.rho * path_score(max(lb - t0, 1), 0, self.x, self.y))
-        best = None  # (key, path, moves)
+        best = None  # (key, flat path)
         greedy_key = None
         stale = 0
         iters = 0
         for it in range(self.iterations):
             iters += 1
             greedy = self.greedy_ant and it == 0
-            results = col.walk(bound, tau, rng, greedy)
+            walked = col.walk(bound, tau, rng, greedy)
             improved = False
-            scored = []
-            for ant, path, flat, moves in results:
-                cells = {c for c in path if not known[c]}
-                turns = count_turns([c for i, c in enumerate(path) if i == 0 or c != path[i - 1]])
-                key = (len(path) - 1 + t0, len(cells), turns)
-                scored.append((key, flat, moves))
-                if greedy and ant == 0:
-                    greedy_key = key
+            if walked is not None:
+                ants, paths, moves = walked
+                arrival = t0 + moves.shape[0]
+                new_cells = _new_cells(paths, known)
+                turns = _turns(moves)
+                order = np.lexsort((turns, new_cells))
+                a = order[0]
+                key = (arrival, int(new_cells[a]), int(turns[a]))
+                if greedy and ants[0] == 0:
+                    greedy_key = (arrival, int(new_cells[0]), int(turns[0]))
                 if best is None or key < best[0]:
-                    best = (key, path)
+                    best = (key, paths[:, a].copy())
                     improved = True
-            if best is not None:
                 bound = min(bound, best[0][0])
                 tau_max = self.Q / (
                     self.rho * path_score(best[0][0] - t0, best[0][2], self.x, self.y)
@@ -312,7 +322,7 @@ class AntRouter:
             stale = 0 if improved else stale + 1
             if stale >= self.patience or time.perf_counter() - began > self.time_budget:
                 break
-            tau = self._deposit(tau, scored, col, t0, bound, tau_max)
+            tau = self._deposit(tau, walked, turns if walked else None, col, t0, bound, tau_max)
         self.stats.iterations += iters
         if best is None:
             return None
@@ -320,10 +330,10 @@ class AntRouter:
             self.stats.greedy_best += 1
         elif greedy_key is None or best[0][0] < greedy_key[0]:
             self.stats.improved += 1
-        return best[1]
+        return [col.cell(i) for i in best[1]]
 
-    def _deposit(self, tau, scored, col, t0, bound, tau_max):
-        """Evaporate, add ``Q / (x L + y T)`` along each successful ant's moves, clamp."""
+    def _deposit(self, tau, walked, turns, col, t0, bound, tau_max):
+        """Evaporate, add ``Q / (x L + y T)`` along each arrived ant's moves, clamp (MMAS)."""
         tau_min = tau_max / self.tau_ratio
         if tau is None:
             n = col.n_cells
@@ -331,16 +341,36 @@ class AntRouter:
             tau = np.full(shape, tau_max)
         else:
             tau *= 1.0 - self.rho
-        for key, flat, moves in scored:
-            amount = self.Q / path_score(key[0] - t0, key[2], self.x, self.y)
+        if walked is not None:
+            _, paths, moves = walked
+            amount = self.Q / path_score(moves.shape[0], turns, self.x, self.y)
+            amounts = np.broadcast_to(amount[None, :], moves.shape)
             if self.pheromone == "cell":
-                np.add.at(tau, (flat[:-1], moves), amount)
+                np.add.at(tau, (paths[:-1], moves), amounts)
             else:
-                steps = np.arange(len(moves))
+                steps = np.broadcast_to(np.arange(moves.shape[0])[:, None], moves.shape)
                 keep = steps < tau.shape[0]
-                np.add.at(tau, (steps[keep], flat[:-1][keep], moves[keep]), amount)
+                np.add.at(tau, (steps[keep], paths[:-1][keep], moves[keep]), amounts[keep])
         np.clip(tau, tau_min, tau_max, out=tau)
         return tau
+
+
+def _new_cells(paths: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Per ant (column): distinct cells of its path that no reserved route or pin uses."""
+    srt = np.sort(paths, axis=0)
+    first = np.ones(srt.shape, dtype=bool)
+    first[1:] = srt[1:] != srt[:-1]
+    return (first & ~known[srt]).sum(axis=0)
+
+
+def _turns(moves: np.ndarray) -> np.ndarray:
+    """Per ant (column): heading changes of its moves (0 stall, 1..4 steps); stalls keep it."""
+    steps = np.arange(moves.shape[0])[:, None]
+    last = np.maximum.accumulate(np.where(moves > 0, steps, -1), axis=0)
+    heading = np.where(last >= 0, np.take_along_axis(moves, np.maximum(last, 0), axis=0), 0)
+    prev = np.zeros_like(heading)
+    prev[1:] = heading[:-1]
+    return ((moves > 0) & (prev > 0) & (moves != prev)).sum(axis=0)
 
 
 class _Colony:
@@ -392,6 +422,9 @@ class _Colony:
             self.target = np.array([self.flat(goal.target(t)) for t in range(t0, bound + 1)])
             self.goal_open = np.ones(n, dtype=bool)
             self.sink_open = self.target == self.sink
+        if start != goal.cell:
+            # A droplet may enter its sink only to stay (the validator's left-sink rule).
+            self.open[~self.sink_open, self.sink] = False
         self.col_factor = np.array([router.stall_heuristic**router.beta, 1, 1, 1, 1])
         self.gamma = router._gamma
 
@@ -406,8 +439,9 @@ class _Colony:
     def walk(self, bound, tau, rng, greedy):
         """One iteration: the ants walk in lock-step until the first of them arrives.
 
-        Ants that would arrive later cannot beat it, so the iteration ends there; returns
-        ``(ant, path, flat path, moves)`` for each ant that arrived at that cycle.
+        Ants that would arrive later cannot beat it, so the iteration ends there. Returns
+        None if no ant arrived, else ``(ants, paths, moves)``: the indices of the ants that
+        arrived, their flat cells ``paths[step, i]`` and moves ``moves[step, i]``.
         """
         r = self.r
         m = r.ants
@@ -416,31 +450,41 @@ class _Colony:
         heading = np.zeros(m, dtype=np.int64)
         active = np.ones(m, dtype=bool)
         n = self.n_cells
-        visits = np.zeros(m * n, dtype=np.int16)
-        row = np.arange(m, dtype=np.int64) * n
-        visits[row + pos] = 1
+        maxv = r.max_visits
+        if maxv is not None:
+            visits = np.zeros(m * n, dtype=np.int16)
+            row = np.arange(m, dtype=np.int64) * n
+            visits[row + pos] = 1
+        # Open states from which the goal can still be reached by the bound (one array op
+        # per iteration instead of one test per step).
+        steps = bound - t0 + 1
+        when = np.arange(t0, bound + 1)[:, None]
+        H = self.H if self.static_h else self.H[:steps]
+        reach = (H + when) <= bound
+        open_ = self.open[:steps] & reach
+        block_open = None if self.inside is None else self.block_open[:steps] & reach
         hist_pos = [pos]
         hist_k = []
         off, col_factor, gamma = self.off, self.col_factor, self.gamma
-        beta, alpha, maxv = r.beta, r.alpha, r.max_visits
+        beta, alpha = r.beta, r.alpha
         cell_tau = tau is not None and tau.ndim == 2
+        scaled = r.direction == "scaled"
         done = None
         for t in range(t0, bound):
             s = t - t0
             cand = pos[:, None] + off
-            ok = self.open[s + 1][cand]
-            if self.inside is not None:
-                ok |= self.block_open[s + 1][cand] & self.inside[pos][:, None]
-            hs = self.H[0 if self.static_h else s + 1]
-            hj = hs[cand]
-            ok &= hj <= bound - t - 1
-            if not self.sink_open[s + 1]:
-                # A droplet may enter its sink only to stay (the validator's left-sink rule).
-                ok[:, 1:] &= cand[:, 1:] != self.sink
-            ok[:, 1:] &= visits[row[:, None] + cand[:, 1:]] < maxv
+            ok = open_[s + 1][cand]
+            if block_open is not None:
+                ok |= block_open[s + 1][cand] & self.inside[pos][:, None]
+            if maxv is not None:
+                ok[:, 1:] &= visits[row[:, None] + cand[:, 1:]] < maxv
             ok &= active[:, None]
+            hj = self.H[0 if self.static_h else s + 1][cand]
             hi = self.H[0 if self.static_h else s][pos]
-            weight = (hi[:, None] / (1.0 + hj) + gamma[heading]) ** beta * col_factor
+            phi = direction_term(hi[:, None], 1.0, hj)
+            if scaled:
+                phi **= hi[:, None]
+            weight = (phi + gamma[heading]) ** beta * col_factor
             if tau is not None:
                 tr = tau[pos] if cell_tau else tau[min(s, tau.shape[0] - 1), pos]
                 weight *= tr if alpha == 1.0 else tr**alpha
@@ -457,7 +501,8 @@ class _Colony:
             pos = pos + off[k]
             step = k > 0
             heading = np.where(step, _LABEL[k], heading)
-            visits[row + pos] += step
+            if maxv is not None:
+                visits[row + pos] += step
             hist_pos.append(pos)
             hist_k.append(k)
             done = active & (pos == self.target[s + 1]) & self.goal_open[s + 1]
@@ -465,11 +510,6 @@ class _Colony:
                 break
             done = None
         if done is None:
-            return []
-        hp = np.stack(hist_pos)
-        hk = np.stack(hist_k)
-        out = []
-        for a in np.nonzero(done)[0]:
-            flat = hp[:, a].copy()
-            out.append((int(a), [self.cell(i) for i in flat], flat, hk[:, a].copy()))
-        return out
+            return None
+        ants = np.nonzero(done)[0]
+        return ants, np.stack(hist_pos)[:, ants], np.stack(hist_k)[:, ants]

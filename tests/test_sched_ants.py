@@ -1,0 +1,188 @@
+"""The IACA per-droplet router (scheduler.ants), judged by the validator, A* and hand counts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aco.heuristics import count_turns
+from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
+from dmfb.validate import validate
+from scheduler.ants import AntRouter
+from scheduler.astar import AStarRouter
+from scheduler.base import Goal
+from scheduler.prioritized import PrioritizedScheduler
+from scheduler.view import Reservations, TimeExpandedView
+
+
+def _legal_steps(view, res, d, path, t0):
+    for t, (a, b) in enumerate(zip(path, path[1:], strict=False), start=t0):
+        assert abs(a[0] - b[0]) + abs(a[1] - b[1]) <= 1
+        assert view.passable(d, b, a)
+        assert res.allowed(d, b, t + 1)
+
+
+@st.composite
+def chips(draw):
+    """A random small chip with a few blockages and 2..4 two-pin nets apart from each other."""
+    w = draw(st.integers(6, 9))
+    h = draw(st.integers(6, 9))
+    blocks = []
+    for _ in range(draw(st.integers(0, 3))):
+        x = draw(st.integers(1, w - 3))
+        y = draw(st.integers(1, h - 3))
+        blocks.append(Rect(x, y, x + draw(st.integers(0, 1)), y + draw(st.integers(0, 1))))
+    probe = Subproblem(1, tuple(blocks), ())
+    free = [(x, y) for x in range(w) for y in range(h) if not probe.is_blocked((x, y))]
+    pins = draw(st.lists(st.sampled_from(free), min_size=4, max_size=8, unique=True))
+    nets, used = [], []
+    for k in range(0, len(pins) - 1, 2):
+        s, t = pins[k], pins[k + 1]
+        if any(max(abs(p[0] - q[0]), abs(p[1] - q[1])) <= 2 for p in (s, t) for q in used):
+            continue
+        used += [s, t]
+        nets.append(Net(f"n{len(nets)}", (s,), t))
+    sub = Subproblem(1, tuple(blocks), tuple(nets))
+    return Problem("rand", w, h, (sub,), 30)
+
+
+@settings(max_examples=25, deadline=None)
+@given(chips(), st.integers(0, 3))
+def test_ant_routes_are_legal_one_by_one(problem, seed):
+    """Droplets routed one after another: every step legal, the validator accepts the lot."""
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    router = AntRouter(seed=seed)
+    routes = []
+    for d, drop in enumerate(view.droplets):
+        path = router(view, res, d, drop.source, 0, Goal(drop.sink), 30)
+        if path is None:
+            return  # the ants may fail; the scheduler's repair loop handles that
+        assert path[0] == drop.source and path[-1] == drop.sink
+        _legal_steps(view, res, d, path, 0)
+        res.reserve(d, path)
+        routes.append(DropletRoute(drop.net.name, drop.source, drop.sink, path))
+    sol = Solution(problem.name, [SubproblemSolution(sub.index, True, routes)])
+    assert validate(problem, sol) == []
+
+
+@settings(max_examples=10, deadline=None)
+@given(chips())
+def test_scheduler_with_ants_is_accepted_by_validator(problem):
+    """Through the prioritised scheduler: a routed subproblem always validates."""
+    sub = problem.subproblems[0]
+    out = PrioritizedScheduler(AntRouter(seed=0), time_limit=2.0).solve(problem, sub, 30)
+    if out.routed:
+        assert validate(problem, Solution(problem.name, [out])) == []
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    st.tuples(st.integers(0, 9), st.integers(0, 9)),
+    st.tuples(st.integers(0, 9), st.integers(0, 9)),
+    st.integers(0, 100),
+)
+def test_empty_chip_manhattan_optimal(src, dst, seed):
+    sub = Subproblem(1, (), (Net("a", (src,), dst),))
+    view = TimeExpandedView(Problem("e", 10, 10, (sub,), 20), sub)
+    path = AntRouter(seed=seed)(view, Reservations(view), 0, src, 0, Goal(dst), 20)
+    assert path is not None and path[-1] == dst
+    assert len(path) - 1 == abs(src[0] - dst[0]) + abs(src[1] - dst[1])
+
+
+def _random_shortest_turns(rng, dx, dy):
+    steps = ["x"] * dx + ["y"] * dy
+    rng.shuffle(steps)
+    return sum(a != b for a, b in zip(steps, steps[1:], strict=False))
+
+
+def test_turning_term_prefers_straight_routes():
+    """On an open chip the ants turn far less than random shortest paths (6.4 turns on average)."""
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (7, 6)),))
+    view = TimeExpandedView(Problem("e", 9, 9, (sub,), 20), sub)
+    rng = np.random.default_rng(0)
+    random_turns = np.mean([_random_shortest_turns(rng, 7, 6) for _ in range(400)])
+    ant_turns = []
+    for seed in range(12):
+        path = AntRouter(seed=seed, greedy_ant=False)(
+            view, Reservations(view), 0, (0, 0), 0, Goal((7, 6)), 20
+        )
+        assert len(path) - 1 == 13
+        ant_turns.append(count_turns(path))
+    assert np.mean(ant_turns) < 0.7 * random_turns
+    greedy = AntRouter(seed=0)(view, Reservations(view), 0, (0, 0), 0, Goal((7, 6)), 20)
+    assert count_turns(greedy) == 1  # the greedy first ant goes straight, turns once
+
+
+def test_seed_reproduces():
+    sub = Subproblem(
+        1, (Rect(3, 2, 4, 5),), (Net("a", ((0, 0),), (8, 7)), Net("b", ((8, 0),), (0, 7)))
+    )
+    p = Problem("s", 9, 9, (sub,), 30)
+
+    def once(seed):
+        view = TimeExpandedView(p, sub)
+        res = Reservations(view)
+        r = AntRouter(seed=seed, greedy_ant=False, ants=6)
+        a = r(view, res, 0, (0, 0), 0, Goal((8, 7)), 30)
+        res.reserve(0, a)
+        return a, r(view, res, 1, (8, 0), 0, Goal((0, 7)), 30)
+
+    assert once(5) == once(5)
+
+
+def _crossing():
+    """A plus-shaped corridor; droplet 0 runs down the column through the junction."""
+    blocks = (Rect(0, 3, 2, 4), Rect(4, 3, 6, 4), Rect(0, 0, 2, 1), Rect(4, 0, 6, 1))
+    nets = (Net("down", ((3, 4),), (3, 0)), Net("across", ((0, 2),), (6, 2)))
+    sub = Subproblem(1, blocks, nets)
+    return Problem("plus", 7, 5, (sub,), 30), sub
+
+
+def test_droplet_waits_for_another_with_a_stall():
+    problem, sub = _crossing()
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    res.reserve(0, [(3, 4), (3, 3), (3, 2), (3, 1), (3, 0)])
+    path = AntRouter(seed=0)(view, res, 1, (0, 2), 0, Goal((6, 2)), 30)
+    assert path is not None
+    assert any(a == b for a, b in zip(path, path[1:], strict=False))  # a stall
+    exact = AStarRouter()(view, res, 1, (0, 2), 0, Goal((6, 2)), 30)
+    assert len(path) == len(exact) > 7  # the earliest arrival, later than the free 6
+    _legal_steps(view, res, 1, path, 0)
+    routes = [
+        DropletRoute("down", (3, 4), (3, 0), res.routes[0]),
+        DropletRoute("across", (0, 2), (6, 2), path),
+    ]
+    assert validate(problem, Solution("plus", [SubproblemSolution(1, True, routes)])) == []
+
+
+def test_both_pheromone_modes_and_three_pin_net_validate():
+    net = Net("m", ((0, 0), (6, 0)), (3, 5))
+    other = Net("o", ((0, 6),), (6, 6))
+    sub = Subproblem(1, (Rect(2, 2, 4, 3),), (net, other))
+    p = Problem("tri", 7, 7, (sub,), 20)
+    for mode in ("cell", "cell-time"):
+        out = PrioritizedScheduler(AntRouter(pheromone=mode), time_limit=5).solve(p, sub, 20)
+        assert out.routed
+        assert validate(p, Solution("tri", [out])) == []
+
+
+def test_failure_returns_none_and_is_counted():
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (5, 5)),))
+    view = TimeExpandedView(Problem("f", 6, 6, (sub,), 20), sub)
+    r = AntRouter()
+    assert r(view, Reservations(view), 0, (0, 0), 0, Goal((5, 5)), 9) is None
+    assert r.stats.failures == 1 and r.stats.calls == 1
+
+
+def test_parameters():
+    r = AntRouter(ants=4, pheromone="cell-time", turn_mode="circular")
+    assert r.get_params()["ants"] == 4 and "cell-time" in repr(r)
+    with pytest.raises(ValueError):
+        AntRouter(pheromone="edge")
+    with pytest.raises(ValueError):
+        AntRouter(turn_mode="diagonal")
