@@ -1,0 +1,256 @@
+"""Benchmark tables for the multi-droplet routers: IACA, prioritised A*, and the CP-SAT optimum.
+
+For each benchmark (the four assays, Suite I, Suite II) every router's solution is checked by
+the independent validator before it is counted. CP-SAT runs per subproblem (hinted with the
+A* solution) to prove the optimal latest arrival T and, at that T, the fewest used cells; its
+proven bound gives every router's gap to the optimum. Published peer figures (the evolutionary
+router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand beside ours.
+
+Usage::
+
+    python benchmarks/dmfb_tables.py                      # everything (tens of minutes)
+    python benchmarks/dmfb_tables.py --only assays        # the four assays
+    python benchmarks/dmfb_tables.py --only suite2 --cpsat-limit 10
+
+Writes ``benchmarks/results/dmfb_tables.md`` and ``dmfb_tables.json`` (all raw figures) and
+prints the tables with the seed and the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from dmfb.io import atomic_write_text, bundled_names, load_problem
+from dmfb.metrics import subproblem_metrics
+from dmfb.model import Solution
+from dmfb.validate import validate
+from scheduler import route
+from scheduler.cpsat import lower_bound, solve_subproblem
+
+HERE = Path(__file__).resolve().parent
+ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
+GROUPS = {
+    "assays": list(ASSAYS),
+    "suite1": [n for n in bundled_names() if n.startswith("suite1/")],
+    "suite2": [n for n in bundled_names() if n.startswith("suite2/")],
+}
+ROUTERS = ("iaca", "astar")
+
+
+def machine() -> str:
+    """One line naming the machine the figures were measured on."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"{platform.node()} {platform.machine()} {platform.processor() or ''} "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, load {load:.2f}"
+    )
+
+
+def run_router(problem, router: str, seed: int) -> dict:
+    """Route with ``router``; validate; per-subproblem figures (T None where not routed)."""
+    wall = time.perf_counter()
+    sol = route(problem, router=router, seed=seed)
+    wall = time.perf_counter() - wall
+    violations = [v for v in validate(problem, sol) if v.rule != "unrouted"]
+    subs = []
+    for ss in sol.subproblems:
+        m = subproblem_metrics(ss, problem.subproblem(ss.index))
+        subs.append(
+            {
+                "index": ss.index,
+                "routed": ss.routed,
+                "T": m.latest_arrival,
+                "cells": m.used_cells,
+                "cellset": sorted(m.cells),
+                "cpu": ss.cpu_time,
+                "reason": ss.reason,
+            }
+        )
+    return {"wall": wall, "violations": [str(v) for v in violations], "subs": subs, "sol": sol}
+
+
+def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
+    """CP-SAT per subproblem: optimal T (bound), then fewest cells at that T."""
+    out = []
+    for sub in problem.subproblems:
+        hint = next((s for s in hints.subproblems if s.index == sub.index and s.routed), None)
+        ss = solve_subproblem(
+            problem, sub, time_limit=limit, objective="cells", seed=seed, hint=hint
+        )
+        one = Solution(problem.name, [ss], router="cpsat")
+        bad = [str(v) for v in validate(problem, one) if v.rule != "unrouted"] if ss.routed else []
+        m = subproblem_metrics(ss, sub) if ss.routed else None
+        out.append(
+            {
+                "index": sub.index,
+                "status": ss.status,
+                "routed": ss.routed,
+                "T": m.latest_arrival if m else None,
+                "bound": getattr(ss, "bound", None),
+                "cells": m.used_cells if m else None,
+                "cellset": sorted(m.cells) if m else [],
+                "cpu": ss.cpu_time,
+                "violations": bad,
+                "lb": lower_bound(problem, sub),
+            }
+        )
+    return out
+
+
+def _distinct(subs: list[dict]) -> int:
+    return len({tuple(c) for s in subs for c in s["cellset"]})
+
+
+def _pct(a: float, b: float) -> str:
+    return "-" if not b else f"{100.0 * (a - b) / b:+.1f}%"
+
+
+def summarize(name: str, runs: dict, opt: list[dict], peers: dict) -> list[dict]:
+    """One row per router for benchmark ``name``."""
+    proven = {
+        o["index"]: o["T"]
+        for o in opt
+        if o["routed"] and o["bound"] is not None and o["bound"] >= o["T"]
+    }
+    best_cells = {o["index"]: o["cells"] for o in opt if o["routed"]}
+    lbs = {o["index"]: o["lb"] for o in opt}
+    rows = []
+    for router, r in runs.items():
+        subs = r["subs"]
+        done = [s for s in subs if s["routed"]]
+        t_sum = sum(s["T"] for s in done)
+        on_opt = [s for s in done if s["index"] in proven]
+        hits = sum(1 for s in on_opt if s["T"] == proven[s["index"]])
+        t_opt = sum(s["T"] for s in on_opt)
+        opt_sum = sum(proven[s["index"]] for s in on_opt)
+        with_cells = [s for s in done if best_cells.get(s["index"]) is not None]
+        lb_sum = sum(lbs[s["index"]] or 0 for s in done)
+        rows.append(
+            {
+                "benchmark": name,
+                "router": router,
+                "routed": f"{len(done)}/{len(subs)}",
+                "valid": "yes" if not r["violations"] else f"NO ({len(r['violations'])})",
+                "sum T": t_sum,
+                "max T": max((s["T"] for s in done), default="-"),
+                "=opt": f"{hits}/{len(on_opt)}" if on_opt else "-",
+                "gap opt": _pct(t_opt, opt_sum) if on_opt else "-",
+                "gap LB": _pct(t_sum, lb_sum),
+                "cells": sum(s["cells"] or 0 for s in done),
+                "distinct cells": _distinct(done),
+                "cells vs CP-SAT": _pct(
+                    sum(s["cells"] or 0 for s in with_cells),
+                    sum(best_cells[s["index"]] for s in with_cells),
+                )
+                if with_cells
+                else "-",
+                "CPU s": f"{sum(s['cpu'] for s in subs):.2f}",
+                "max CPU s": f"{max((s['cpu'] for s in subs), default=0):.2f}",
+            }
+        )
+    done = [o for o in opt if o["routed"]]
+    rows.append(
+        {
+            "benchmark": name,
+            "router": "cpsat",
+            "routed": f"{len(done)}/{len(opt)}",
+            "valid": "yes" if not any(o["violations"] for o in opt) else "NO",
+            "sum T": sum(o["T"] for o in done),
+            "max T": max((o["T"] for o in done), default="-"),
+            "=opt": f"{len(proven)} proven",
+            "gap opt": "-",
+            "gap LB": _pct(sum(o["T"] for o in done), sum(o["lb"] or 0 for o in done)),
+            "cells": sum(o["cells"] or 0 for o in done),
+            "distinct cells": _distinct(done),
+            "cells vs CP-SAT": "-",
+            "CPU s": f"{sum(o['cpu'] for o in opt):.2f}",
+            "max CPU s": f"{max((o['cpu'] for o in opt), default=0):.2f}",
+        }
+    )
+    peer = peers.get(name)
+    if peer:
+        t = peer.get("best_T", peer.get("max_T"))
+        rows.append(
+            {
+                "benchmark": name,
+                "router": "peer (EA)",
+                "max T": t,
+                "distinct cells": peer["cells"],
+                "CPU s": peer.get("s_per_run", "-"),
+            }
+        )
+    return rows
+
+
+COLUMNS = (
+    "benchmark",
+    "router",
+    "routed",
+    "valid",
+    "sum T",
+    "max T",
+    "=opt",
+    "gap opt",
+    "gap LB",
+    "cells",
+    "distinct cells",
+    "cells vs CP-SAT",
+    "CPU s",
+    "max CPU s",
+)
+
+
+def markdown(rows: list[dict]) -> str:
+    """Rows as a markdown table over :data:`COLUMNS`."""
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        lines.append("| " + " | ".join(str(r.get(c, "")) for c in COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks named on the command line; print and write the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", default=list(GROUPS), help="assays suite1 suite2 or names")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
+    ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
+    args = ap.parse_args(argv)
+    names: list[str] = []
+    for item in args.only:
+        names += GROUPS.get(item, [item])
+    peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
+    print(f"# seed {args.seed}; CP-SAT limit {args.cpsat_limit}s per subproblem; {machine()}")
+    rows, raw = [], {}
+    for name in names:
+        problem = load_problem(name)
+        runs = {r: run_router(problem, r, args.seed) for r in ROUTERS}
+        opt = run_cpsat(problem, runs["astar"]["sol"], args.cpsat_limit, args.seed)
+        mine = summarize(name, runs, opt, peers)
+        rows += mine
+        raw[name] = {
+            "routers": {r: {k: v for k, v in x.items() if k != "sol"} for r, x in runs.items()},
+            "cpsat": opt,
+        }
+        for r in mine:
+            print(" ".join(f"{c}={r.get(c, '')}" for c in COLUMNS), flush=True)
+    table = markdown(rows)
+    header = f"seed {args.seed}, CP-SAT limit {args.cpsat_limit} s per subproblem, {machine()}"
+    print("\n" + table)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out.with_suffix(".md"), f"{header}\n\n{table}\n")
+    atomic_write_text(
+        out.with_suffix(".json"), json.dumps({"header": header, "raw": raw}, indent=1)
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
