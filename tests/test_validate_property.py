@@ -41,26 +41,35 @@ def free(cell, t, others):
     return True
 
 
-def bfs_route(w, h, blocked, src, dst, others, horizon):
-    """A shortest legal route from src to dst among the earlier routes, or None."""
+def bfs_route(w, h, blocked, src, dst, others, horizon, mate=None):
+    """A shortest legal route from src to dst among the earlier routes, or None.
+
+    With ``mate`` (the route of the other droplet of a 3-pin net) the droplet may instead
+    meet it and go on with it: a merge.
+    """
     if not free(src, 0, others):
         return None
     settle = max((len(r) for r in others), default=0) + 2
     start = (src, 0)
     prev = {start: None}
     queue = deque([start])
+
+    def path(node):
+        out = []
+        while node is not None:
+            out.append(node[0])
+            node = prev[node]
+        return out[::-1]
+
     while queue:
         cell, t = queue.popleft()
+        if mate is not None and cell == at(mate, t):
+            return path((cell, t)) + list(mate[t + 1 :])
         if cell == dst:
             # Reaching the sink is for good (rule 10): settle here or this path is dead.
             if not all(free(dst, u, others) for u in range(t, max(t, settle) + 1)):
                 continue
-            out = []
-            node = (cell, t)
-            while node is not None:
-                out.append(node[0])
-                node = prev[node]
-            return out[::-1]
+            return path((cell, t))
         if t >= horizon:
             continue
         x, y = cell
@@ -77,7 +86,7 @@ def bfs_route(w, h, blocked, src, dst, others, horizon):
 
 @st.composite
 def routed_instances(draw):
-    """A small random problem and a legal solution of it (1-3 droplets)."""
+    """A small random problem and a legal solution of it (1-3 nets, some 3-pin)."""
     w = draw(st.integers(4, 7))
     h = draw(st.integers(4, 7))
     blocks = []
@@ -90,21 +99,32 @@ def routed_instances(draw):
     blocked = {c for b in blocks for c in b.cells()}
     cells = [(x, y) for x in range(w) for y in range(h) if (x, y) not in blocked]
     n = draw(st.integers(1, 3))
-    nets, routes = [], []
+    nets, routes, per_net = [], [], []
     for i in range(n):
-        src = draw(st.sampled_from(cells))
+        srcs = [draw(st.sampled_from(cells))]
+        if draw(st.integers(0, 2)) == 0:
+            srcs.append(draw(st.sampled_from([c for c in cells if c != srcs[0]] or cells)))
+            if srcs[1] == srcs[0]:
+                continue
         dst = draw(st.sampled_from(cells))
-        if any(close(src, r[0]) or close(dst, r[-1]) for r in routes):
+        if any(close(src, r[0]) or close(dst, r[-1]) for src in srcs for r in routes):
             continue
-        r = bfs_route(w, h, blocked, src, dst, routes, horizon=3 * (w + h))
-        if r is None:
+        first = bfs_route(w, h, blocked, srcs[0], dst, routes, horizon=3 * (w + h))
+        if first is None:
             continue
-        nets.append(Net(f"n{i}", (src,), dst))
-        routes.append(r)
+        mine = [first]
+        if len(srcs) == 2:
+            second = bfs_route(w, h, blocked, srcs[1], dst, routes, 3 * (w + h), mate=first)
+            if second is None:
+                continue
+            mine.append(second)
+        nets.append(Net(f"n{i}", tuple(srcs), dst))
+        per_net.append(mine)
+        routes.extend(mine)
     if not routes:
         src = cells[0]
         nets.append(Net("n0", (src,), src))
-        routes.append([src])
+        per_net.append([[src]])
     sub = Subproblem(1, tuple(blocks), tuple(nets))
     problem = Problem("rand", w, h, (sub,), timing_constraint=None)
     sol = Solution(
@@ -114,8 +134,9 @@ def routed_instances(draw):
                 1,
                 True,
                 [
-                    DropletRoute(net.name, net.sources[0], net.sink, list(r))
-                    for net, r in zip(nets, routes, strict=True)
+                    DropletRoute(net.name, src, net.sink, list(r))
+                    for net, rs in zip(nets, per_net, strict=True)
+                    for src, r in zip(net.sources, rs, strict=True)
                 ],
             )
         ],
