@@ -105,6 +105,24 @@ def routes_conflict(view: TimeExpandedView, i: int, ri: list[Cell], j: int, rj: 
     return False
 
 
+def _impossible(view: TimeExpandedView) -> str:
+    """Why no router can succeed, where it shows at a glance: two droplets of different nets
+    side by side at cycle 0, or parked side by side for good at their sinks; else ""."""
+    drops = view.droplets
+    for i in range(len(drops)):
+        for j in range(i + 1, len(drops)):
+            a, b = drops[i], drops[j]
+            if a.net_index == b.net_index:
+                continue
+            for what, ca, cb in (("sources", a.source, b.source), ("sinks", a.sink, b.sink)):
+                if _dist(ca, cb) and max(abs(ca[0] - cb[0]), abs(ca[1] - cb[1])) > 1:
+                    continue
+                if not view.exempt(i, j, ca, cb):
+                    na, nb = a.net.name, b.net.name
+                    return f"the {what} of nets {na!r} and {nb!r} are adjacent: {ca}, {cb}"
+    return ""
+
+
 class _OutOfTime(Exception):
     pass
 
@@ -178,7 +196,16 @@ class PrioritizedScheduler:
                 out = {d: r}
         else:
             a, b = u.droplets
-            firsts = sorted((a, b), key=lambda d: (-_dist(view.droplets[d].source, sink), d))
+            # A droplet that starts on the sink goes first (it only waits there); otherwise
+            # the farther droplet first, so the nearer one can meet it on its way.
+            firsts = sorted(
+                (a, b),
+                key=lambda d: (
+                    view.droplets[d].source != sink,
+                    -_dist(view.droplets[d].source, sink),
+                    d,
+                ),
+            )
             for first in firsts:
                 second = b if first == a else a
                 ra = self._route_droplet(view, res, first, Goal(sink), deadline)
@@ -370,7 +397,12 @@ class PrioritizedScheduler:
         rng = np.random.default_rng(self.seed)
         order = initial_order(view, units)
         best: dict[int, list[Cell]] | None = None
-        reason = ""
+        reason = _impossible(view)
+        if reason:
+            out = SubproblemSolution(index=sub.index, routed=False, status="infeasible")
+            out.reason = reason
+            out.cpu_time = time.process_time() - cpu0
+            return out
         try:
             best, order, reason = self._search(view, units, order, deadline, rng, self.max_restarts)
             if best is not None and self.improve:

@@ -1,0 +1,253 @@
+"""Space-time A* and the reservation structure, against independent brute force.
+
+* A* on an empty chip needs exactly the Manhattan distance;
+* A* matches a breadth-first search over (cell, cycle) written here from the rules;
+* every route it returns passes the validator together with the routes it avoided;
+* ``Reservations`` (masks and scalar queries) agree with the fluidic rules evaluated directly.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
+from dmfb.validate import validate
+from scheduler.astar import AStarRouter, astar
+from scheduler.base import Goal
+from scheduler.view import Reservations, TimeExpandedView
+
+# -- independent statement of the rules --------------------------------------------------------
+
+
+def _at(route, t):
+    return route[min(t, len(route) - 1)]
+
+
+def _near(a, b):
+    return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
+
+
+def _free(view, d, cell, t, others):
+    """Droplet d may be at cell at t: no other-net droplet near it at t-1, t, t+1."""
+    me = view.droplets[d]
+    for j, route in others.items():
+        other = view.droplets[j]
+        if other.net_index == me.net_index:
+            continue
+        for s in (t - 1, t, t + 1):
+            if s < 0:
+                continue
+            c = _at(route, s)
+            if not _near(c, cell):
+                continue
+            if me.net.to_waste and other.net.to_waste and me.sink == other.sink:
+                sx, sy = me.sink
+                if (
+                    max(abs(cell[0] - sx), abs(cell[1] - sy)) <= 1
+                    and max(abs(c[0] - sx), abs(c[1] - sy)) <= 1
+                ):
+                    continue
+            return False
+    return True
+
+
+def _bfs_arrival(view, d, others, deadline):
+    """The earliest arrival of droplet d among ``others`` (parked after their ends), or None."""
+    drop = view.droplets[d]
+    settle = max((len(r) for r in others.values()), default=0) + 2
+    src, dst = drop.source, drop.sink
+
+    def parks(t):
+        return all(_free(view, d, dst, u, others) for u in range(t, max(t, settle) + 1))
+
+    if view.blocked[src] or not _free(view, d, src, 0, others):
+        return None
+    if src == dst:
+        return 0 if parks(0) else None
+    seen = {(src, 0)}
+    queue = deque([(src, 0)])
+    while queue:
+        cell, t = queue.popleft()
+        if t >= deadline:
+            continue
+        for dx, dy in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+            nxt = (cell[0] + dx, cell[1] + dy)
+            if not view.in_array(nxt) or view.blocked[nxt] or (nxt, t + 1) in seen:
+                continue
+            if not _free(view, d, nxt, t + 1, others):
+                continue
+            if nxt == dst:
+                if parks(t + 1):
+                    return t + 1
+                continue  # may not pass over its own sink
+            seen.add((nxt, t + 1))
+            queue.append((nxt, t + 1))
+    return None
+
+
+# -- strategies --------------------------------------------------------------------------------
+
+
+@st.composite
+def chips_with_routes(draw, max_side=7):
+    """A tiny chip, one droplet to route (index 0) and 0-2 others on random walks."""
+    w = draw(st.integers(3, max_side))
+    h = draw(st.integers(3, max_side))
+    cells = [(x, y) for x in range(w) for y in range(h)]
+    blocks = []
+    if draw(st.booleans()):
+        x, y = draw(st.sampled_from(cells))
+        blocks.append(Rect(x, y, min(x + draw(st.integers(0, 1)), w - 1), y))
+    blocked = {c for b in blocks for c in b.cells()}
+    free = [c for c in cells if c not in blocked]
+    n_other = draw(st.integers(0, 2))
+    picks = draw(st.lists(st.sampled_from(free), min_size=2 + n_other, max_size=2 + n_other))
+    waste = draw(st.booleans())
+    nets = [Net("d", (picks[0],), picks[1], sink_name="W" if waste else "")]
+    walks = {}
+    for k in range(n_other):
+        start = picks[2 + k]
+        route = [start]
+        for _ in range(draw(st.integers(0, 6))):
+            x, y = route[-1]
+            dx, dy = draw(st.sampled_from(((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))))
+            nxt = (x + dx, y + dy)
+            if nxt in free:
+                route.append(nxt)
+        # Another droplet bound for the same waste reservoir now and then.
+        same_waste = waste and draw(st.booleans()) and route[-1] != picks[1]
+        sink = picks[1] if same_waste else route[-1]
+        if same_waste:
+            route = route + [picks[1]] if _near(route[-1], picks[1]) else route
+            sink = route[-1]
+        nets.append(Net(f"o{k}", (start,), sink, sink_name="W" if same_waste else ""))
+        walks[k + 1] = route
+    sub = Subproblem(1, tuple(blocks), tuple(nets))
+    return Problem("t", w, h, (sub,), timing_constraint=draw(st.integers(4, 16))), walks
+
+
+# -- tests -------------------------------------------------------------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 12),
+    st.integers(1, 12),
+    st.data(),
+)
+def test_empty_chip_takes_manhattan_distance(w, h, data):
+    src = (data.draw(st.integers(0, w - 1)), data.draw(st.integers(0, h - 1)))
+    dst = (data.draw(st.integers(0, w - 1)), data.draw(st.integers(0, h - 1)))
+    sub = Subproblem(1, (), (Net("a", (src,), dst),))
+    view = TimeExpandedView(Problem("p", w, h, (sub,), 40), sub)
+    route = astar(view, Reservations(view), 0, src, 0, Goal(dst), 40)
+    dist = abs(src[0] - dst[0]) + abs(src[1] - dst[1])
+    assert route is not None and len(route) - 1 == dist
+    assert route[0] == src and route[-1] == dst
+    assert all(
+        abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(route, route[1:], strict=False)
+    )
+
+
+@settings(max_examples=150, deadline=None)
+@given(chips_with_routes())
+def test_astar_matches_bfs_and_the_validator(case):
+    problem, walks = case
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    for j, r in walks.items():
+        res.reserve(j, r)
+    deadline = problem.timing_constraint
+    route = AStarRouter()(view, res, 0, sub.nets[0].sources[0], 0, Goal(sub.nets[0].sink), deadline)
+    expect = _bfs_arrival(view, 0, walks, deadline)
+    if expect is None:
+        assert route is None
+        return
+    assert route is not None and len(route) - 1 == expect
+    routes = [DropletRoute("d", route[0], sub.nets[0].sink, route)]
+    for j, r in walks.items():
+        net = sub.nets[j]
+        routes.append(DropletRoute(net.name, net.sources[0], net.sink, r))
+    sol = Solution("t", [SubproblemSolution(1, True, routes)])
+    # The random walks may break rules among themselves (not A*'s doing): only the routed
+    # droplet's own violations count.
+    bad = [v for v in validate(problem, sol) if any(lbl.startswith("d@") for lbl in v.droplets)]
+    assert bad == []
+
+
+@settings(max_examples=120, deadline=None)
+@given(chips_with_routes(max_side=6))
+def test_reservations_agree_with_the_rules(case):
+    problem, walks = case
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    for j, r in walks.items():
+        res.reserve(j, r)
+    masks = res.allowed_masks(0)
+    for t in range(res.cycles + 2):
+        for x in range(view.width):
+            for y in range(view.height):
+                want = _free(view, 0, (x, y), t, walks)
+                assert res.allowed(0, (x, y), t) == want
+                assert bool(masks[min(t, res.cycles - 1), x, y]) == want
+    # Rip-up restores the empty state exactly.
+    for j in list(walks):
+        res.release(j)
+    assert not res.zone.any()
+
+
+def test_hold_covers_cycle_zero_only():
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (4, 0)), Net("b", ((2, 0),), (2, 4))))
+    view = TimeExpandedView(Problem("p", 5, 5, (sub,), 20), sub)
+    res = Reservations(view)
+    res.hold(1, (2, 0))
+    assert not res.allowed(0, (1, 0), 0) and not res.allowed(0, (1, 0), 1)
+    assert res.allowed(0, (1, 0), 2) and res.allowed(0, (2, 0), 3)
+
+
+def test_follow_goal_merges_on_the_mates_route():
+    net = Net("m", ((0, 0), (0, 4)), (6, 2))
+    sub = Subproblem(1, (), (net,))
+    view = TimeExpandedView(Problem("p", 7, 5, (sub,), 20), sub)
+    res = Reservations(view)
+    mate = [(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (5, 0), (6, 0), (6, 1), (6, 2)]
+    res.reserve(0, mate)
+    route = astar(view, res, 1, (0, 4), 0, Goal((6, 2), follow=tuple(mate)), 20)
+    merge = len(route) - 1
+    assert route[-1] == mate[min(merge, len(mate) - 1)]
+    # Meeting needs at least half the initial gap; A* is optimal on an empty chip.
+    assert merge == min(
+        t for t in range(21) if abs(mate[min(t, 8)][0]) + abs(mate[min(t, 8)][1] - 4) <= t
+    )
+
+
+def test_no_route_when_the_sink_is_held_for_good():
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (4, 0)), Net("b", ((4, 2),), (4, 1))))
+    view = TimeExpandedView(Problem("p", 5, 5, (sub,), 20), sub)
+    res = Reservations(view)
+    res.reserve(1, [(4, 2), (4, 1)])
+    assert astar(view, res, 0, (0, 0), 0, Goal((4, 0)), 20) is None
+
+
+def test_droplet_leaves_its_start_block_but_never_reenters():
+    blocks = (Rect(0, 0, 1, 4),)
+    sub = Subproblem(1, blocks, (Net("a", ((0, 2),), (4, 2)),))
+    view = TimeExpandedView(Problem("p", 5, 5, (sub,), 20), sub)
+    route = astar(view, Reservations(view), 0, (0, 2), 0, Goal((4, 2)), 20)
+    assert route is not None and len(route) - 1 == 4
+    outside = [k for k, c in enumerate(route) if not view.blocked[c]]
+    assert all(not view.blocked[route[k]] for k in range(outside[0], len(route)))
+
+
+def test_deterministic():
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (7, 7)), Net("b", ((7, 0),), (0, 7))))
+    view = TimeExpandedView(Problem("p", 8, 8, (sub,), 30), sub)
+    res = Reservations(view)
+    res.reserve(1, [(7, 0), (6, 0), (5, 0), (5, 1), (5, 2), (4, 2), (4, 3), (3, 3)])
+    runs = {tuple(astar(view, res, 0, (0, 0), 0, Goal((7, 7)), 30)) for _ in range(3)}
+    assert len(runs) == 1
