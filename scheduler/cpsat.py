@@ -380,11 +380,19 @@ def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
     return routes
 
 
+SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
+"""CP-SAT parameters set on every solve. Measured (benchmarks/cpsat_optimum.py): the presolve's
+probing costs seconds on these small, tightly pruned models and finds little; the LP
+relaxation does not help a pure feasibility model either."""
+
+
 def _solver(time_limit: float, workers: int, seed: int) -> cp_model.CpSolver:
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(time_limit, 0.01)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
+    for key, value in SOLVER_PARAMETERS.items():
+        setattr(solver.parameters, key, value)
     return solver
 
 
@@ -504,9 +512,7 @@ def solve_subproblem(
     if latest is not None:
         cap = min(cap, latest)
     if lb > cap:
-        return result(
-            "infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}"
-        )
+        return result("infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}")
     ub = cap
     if hint is not None and hint.routed and lb <= hint.latest_arrival <= cap:
         ub = hint.latest_arrival
@@ -537,8 +543,10 @@ def solve_subproblem(
         if t_status == "given":
             return result(cells_out.status, None, None, "; ".join(log))
         return result("feasible", out.routes, t_bound, "; ".join(log))
-    status = "optimal" if cells_out.status == "optimal" and t_status in ("optimal", "given") else (
-        "feasible"
+    status = (
+        "optimal"
+        if cells_out.status == "optimal" and t_status in ("optimal", "given")
+        else ("feasible")
     )
     log.append(f"cells {cells_out.cells} (bound {cells_out.cells_bound})")
     return result(status, cells_out.routes, t_bound, "; ".join(log))
