@@ -28,7 +28,7 @@ from pathlib import Path
 
 from dmfb.io import atomic_write_text, bundled_names, load_problem
 from dmfb.metrics import subproblem_metrics
-from dmfb.model import Solution
+from dmfb.model import Solution, SubproblemSolution
 from dmfb.validate import validate
 from scheduler import route
 from scheduler.cpsat import lower_bound, solve_subproblem
@@ -68,6 +68,7 @@ def run_router(problem, router: str, seed: int) -> dict:
                 "T": m.latest_arrival,
                 "cells": m.used_cells,
                 "cellset": sorted(m.cells),
+                "pinset": _visited(ss),
                 "cpu": ss.cpu_time,
                 "reason": ss.reason,
             }
@@ -95,6 +96,7 @@ def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
                 "bound": getattr(ss, "bound", None),
                 "cells": m.used_cells if m else None,
                 "cellset": sorted(m.cells) if m else [],
+                "pinset": _visited(ss),
                 "cpu": ss.cpu_time,
                 "violations": bad,
                 "lb": lower_bound(problem, sub),
@@ -103,8 +105,13 @@ def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
     return out
 
 
-def _distinct(subs: list[dict]) -> int:
-    return len({tuple(c) for s in subs for c in s["cellset"]})
+def _visited(ss: SubproblemSolution) -> list:
+    """Every cell a route visits, sources and sinks included (how the peer counts cells)."""
+    return sorted({tuple(c) for d in ss.droplets for c in d.route})
+
+
+def _distinct(subs: list[dict], key: str = "cellset") -> int:
+    return len({tuple(c) for s in subs for c in s[key]})
 
 
 def _pct(a: float, b: float) -> str:
@@ -144,6 +151,7 @@ def summarize(name: str, runs: dict, opt: list[dict], peers: dict) -> list[dict]
                 "gap LB": _pct(t_sum, lb_sum),
                 "cells": sum(s["cells"] or 0 for s in done),
                 "distinct cells": _distinct(done),
+                "distinct+pins": _distinct(done, "pinset"),
                 "cells vs CP-SAT": _pct(
                     sum(s["cells"] or 0 for s in with_cells),
                     sum(best_cells[s["index"]] for s in with_cells),
@@ -168,6 +176,7 @@ def summarize(name: str, runs: dict, opt: list[dict], peers: dict) -> list[dict]
             "gap LB": _pct(sum(o["T"] for o in done), sum(o["lb"] or 0 for o in done)),
             "cells": sum(o["cells"] or 0 for o in done),
             "distinct cells": _distinct(done),
+            "distinct+pins": _distinct(done, "pinset"),
             "cells vs CP-SAT": "-",
             "CPU s": f"{sum(o['cpu'] for o in opt):.2f}",
             "max CPU s": f"{max((o['cpu'] for o in opt), default=0):.2f}",
@@ -181,7 +190,7 @@ def summarize(name: str, runs: dict, opt: list[dict], peers: dict) -> list[dict]
                 "benchmark": name,
                 "router": "peer (EA)",
                 "max T": t,
-                "distinct cells": peer["cells"],
+                "distinct+pins": peer["cells"],
                 "CPU s": peer.get("s_per_run", "-"),
             }
         )
@@ -200,6 +209,7 @@ COLUMNS = (
     "gap LB",
     "cells",
     "distinct cells",
+    "distinct+pins",
     "cells vs CP-SAT",
     "CPU s",
     "max CPU s",
