@@ -74,9 +74,9 @@ class PlanResult:
         return {
             "algorithm": self.algorithm,
             "path": [[int(r), int(c)] for r, c in self.path],
-            "length": round(self.length, 6),
+            "length": round(self.length, 6) if self.path else None,
             "turns": self.turns,
-            "score": round(self.score, 6),
+            "score": round(self.score, 6) if self.path else None,
             "x": self.x,
             "y": self.y,
             "converged_iteration": self.converged_iteration,
@@ -85,10 +85,15 @@ class PlanResult:
             "abandoned_ants": self.abandoned_ants,
             "trapped_per_iteration": list(self.trapped_per_iteration),
             "abandoned_per_iteration": list(self.abandoned_per_iteration),
-            "best_length_per_iteration": [round(v, 6) for v in self.best_length_per_iteration],
+            "best_length_per_iteration": [_num(v) for v in self.best_length_per_iteration],
             "best_turns_per_iteration": list(self.best_turns_per_iteration),
-            "best_score_per_iteration": [round(v, 6) for v in self.best_score_per_iteration],
+            "best_score_per_iteration": [_num(v) for v in self.best_score_per_iteration],
             "seed": self.seed,
             "elapsed_s": round(self.elapsed_s, 6),
             "params": dict(self.params),
         }
+
+
+def _num(v: float) -> float | None:
+    """A JSON-safe number: ``None`` for inf/nan (no path yet), else rounded."""
+    return round(v, 6) if v == v and abs(v) != float("inf") else None

@@ -36,6 +36,8 @@ def _summary(r, exact) -> str:
             f"  best first found at iteration {r.converged_iteration} of {r.iterations}; "
             f"trapped ants {r.trapped_ants}, abandoned {r.abandoned_ants}; seed {r.seed}"
         )
+    if not r.path:
+        return f"{r.algorithm}: no ant reached the goal ({r.elapsed_s:.3f} s)"
     lines.append(
         f"  exact optimum: min score {exact.score:.3f} (gap {r.score - exact.score:+.3f})"
     )
@@ -52,7 +54,8 @@ def _run_all(names, grid, start, goal, reference, args) -> dict:
     moves = {"corner_cutting": args.corner_cutting, "connectivity": args.connectivity}
     common = dict(
         n_ants=args.ants, n_iterations=args.iterations, alpha=args.alpha, beta=args.beta,
-        rho=args.rho, Q=args.Q, x=args.x, y=args.y, **moves,
+        rho=args.rho, Q=args.Q, x=args.x, y=args.y,
+        max_steps="auto" if args.max_steps is None else (args.max_steps or None), **moves,
     )
     results = {}
     for name in names:
@@ -82,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     for flag, value in (("--ants", args.ants), ("--iterations", args.iterations)):
         if value < 1:
             raise InputError(f"{flag} must be a positive integer, not {value}")
+    if args.max_steps is not None and args.max_steps < 0:
+        raise InputError(f"--max-steps must be 0 (unbounded) or positive, not {args.max_steps}")
     try:
         grid = load_map(args.map)
         d_start, d_goal = default_endpoints(grid)
@@ -135,6 +140,14 @@ def run(args: argparse.Namespace) -> int:
             print(_summary(r, reference))
         if args.plot:
             print(f"wrote {args.plot}")
+    failed = [n for n, r in results.items() if not r.path]
+    if failed:
+        from dmfb.errors import RoutingError
+
+        raise RoutingError(
+            f"no ant of {', '.join(failed)} reached the goal in {args.iterations} iterations "
+            "(more --ants/--iterations, --max-steps 0 or --heuristic goal may help)"
+        )
     return 0
 
 
@@ -156,6 +169,8 @@ def register(subparsers) -> None:
     p.add_argument("--ants", type=int, default=50, metavar="N", help="(default 50)")
     p.add_argument("--iterations", type=int, default=200, metavar="N",
                    help="(default 200)")
+    p.add_argument("--max-steps", type=int, metavar="N",
+                   help="step budget of an ant walk; 0 = unbounded (default 2*(rows+cols))")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--corner-cutting", action="store_true",
                    help="allow a diagonal step past an obstacle corner")

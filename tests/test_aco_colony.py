@@ -1,0 +1,116 @@
+"""Seeds reproduce; trapped ants backtrack (or are abandoned) and are counted; results agree."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aco.baselines import AntColonySystem, AntSystem
+from aco.colony import walk
+from aco.exact import Unreachable, min_score_path
+from aco.grid import environment, parse_map
+from aco.iaca import IACA
+
+# a dead-end corridor along the top row; the only way is down the left column
+POCKET = parse_map(
+    """
+    0 0 0 0 0
+    0 1 1 1 1
+    0 0 0 0 0
+    """
+)
+ONLY_PATH = [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2), (2, 3), (2, 4)]
+
+SMALL = parse_map(
+    """
+    0 0 0 0 0 0 0 0
+    0 1 1 0 0 1 1 0
+    0 1 0 0 0 0 1 0
+    0 0 0 1 1 0 0 0
+    1 1 0 1 1 0 1 1
+    0 0 0 0 0 0 0 0
+    0 1 1 0 1 1 1 0
+    0 0 0 0 0 0 0 0
+    """
+)
+
+
+def planners(**kw):
+    return [
+        IACA(**kw),
+        IACA(turn_mode="circular", deposit="iteration_best", pheromone="cell", **kw),
+        AntSystem(**kw),
+        AntSystem(heuristic="goal", **kw),
+        AntColonySystem(**kw),
+        AntColonySystem(heuristic="goal", **kw),
+    ]
+
+
+@pytest.mark.parametrize("planner", planners(n_ants=8, n_iterations=6))
+def test_same_seed_same_result(planner):
+    a = planner.plan(SMALL, seed=7).to_dict()
+    b = planner.plan(SMALL, seed=7).to_dict()
+    a.pop("elapsed_s"), b.pop("elapsed_s")
+    assert a == b
+
+
+@pytest.mark.parametrize("planner", planners(n_ants=8, n_iterations=10))
+def test_results_are_consistent_and_never_beat_the_optimum(planner):
+    r = planner.plan(SMALL, seed=1)
+    assert r.path[0] == (0, 0) and r.path[-1] == (7, 7)
+    opt = min_score_path(SMALL, (0, 0), (7, 7), x=r.x, y=r.y)
+    assert r.score >= opt.score - 1e-9
+    assert len(r.best_length_per_iteration) == r.iterations == 10
+    # best-so-far never gets worse; the final best appears first at converged_iteration
+    key = r.best_score_per_iteration if planner.minimise == "score" else (
+        r.best_length_per_iteration)
+    assert all(b <= a + 1e-12 for a, b in zip(key, key[1:], strict=False))
+    c = r.converged_iteration
+    assert key[c - 1] == pytest.approx(key[-1]) and (c == 1 or key[c - 2] > key[-1])
+    assert r.best_turns_per_iteration[-1] == r.turns
+    assert len(r.trapped_per_iteration) == 10
+
+
+def test_trapped_ants_backtrack_out_of_the_pocket():
+    env = environment(POCKET)
+    flat = np.ones((env.n_cells, 8))
+    w = walk(env, flat, flat, 40, np.random.default_rng(3))
+    assert w.arrived.all()
+    # about half the ants walk into the top corridor first; all of them got out again
+    assert 5 <= w.trapped.sum() <= 35
+    for a in range(40):
+        assert w.path(a, env) == ONLY_PATH
+    r = IACA(n_ants=20, n_iterations=5).plan(POCKET, seed=0)
+    assert r.path == ONLY_PATH and r.trapped_ants > 0 and r.abandoned_ants == 0
+
+
+def test_trapped_ants_abandoned_when_asked_and_counted():
+    env = environment(POCKET)
+    flat = np.ones((env.n_cells, 8))
+    w = walk(env, flat, flat, 40, np.random.default_rng(3), trap="abandon")
+    assert w.trapped.sum() > 0
+    assert ((~w.arrived) == w.trapped).all()
+    r = AntSystem(n_ants=20, n_iterations=5, trap="abandon").plan(POCKET, seed=0)
+    assert r.abandoned_per_iteration == r.trapped_per_iteration
+    assert r.abandoned_ants > 0 and r.path == ONLY_PATH
+
+
+def test_step_budget_abandons_wanderers():
+    r = IACA(n_ants=10, n_iterations=2, max_steps=3).plan(POCKET, seed=0)
+    assert r.abandoned_ants == 20 and r.path == []
+    with pytest.raises(ValueError):
+        IACA(max_steps=0)
+
+
+def test_bad_parameters_and_unreachable_goal():
+    with pytest.raises(ValueError):
+        IACA(n_ants=0)
+    with pytest.raises(ValueError):
+        IACA(rho=1.5)
+    with pytest.raises(ValueError):
+        IACA(turn_mode="x")
+    with pytest.raises(ValueError):
+        AntSystem(heuristic="x")
+    wall = parse_map("0 1 0\n0 1 0\n0 1 0")
+    with pytest.raises(Unreachable):
+        IACA(n_ants=2, n_iterations=1).plan(wall, seed=0)
