@@ -133,86 +133,104 @@ def walk(
     nbr = env.nbr
     start, goal = env.flat(env.start), env.flat(env.goal)
     weights = edge_weights(tau, eta, nbr, alpha, heading_dependent)
+    if not heading_dependent:
+        weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
     maxlen = int((~env.grid).sum()) + 1
-    cells = np.empty((n_ants, maxlen), dtype=np.int64)
+    cells = np.zeros((n_ants, maxlen), dtype=np.int64)
     cells[:, 0] = start
     moves = np.full((n_ants, maxlen), -1, dtype=np.int64)
+    cells_flat, moves_flat = cells.reshape(-1), moves.reshape(-1)
     visited = np.zeros((n_ants, n + 1), dtype=bool)
     visited[:, n] = True  # the sentinel: illegal moves look like visited cells
     visited[:, start] = True
-    vis = visited.ravel()
+    vis = visited.reshape(-1)
     depth = np.ones(n_ants, dtype=np.int64)
     arrived = np.zeros(n_ants, dtype=bool)
     trapped = np.zeros(n_ants, dtype=bool)
-    lanes = np.arange(n_ants)
-    # the state of the ants still walking, in step with ``act``
-    act = lanes.copy() if start != goal else lanes[:0]
+    lanes8 = np.arange(n_ants) * 8
+    # the state of the ants still walking, row by row in step with ``act``
+    act = np.arange(n_ants) if start != goal else np.arange(0)
     arrived[:] = start == goal
     pos = np.full(act.size, start, dtype=np.int64)
-    head = np.zeros(act.size, dtype=np.int64)
+    ph = pos * 9  # row of ``weights``: cell * 9 + previous label (0 = first step)
     d = np.ones(act.size, dtype=np.int64)
-    row = act * (n + 1)
+    row = act * (n + 1)  # offset of each ant's row in ``vis``
+    base = act * maxlen  # offset of each ant's row in ``cells`` / ``moves``
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
-    steps = 0
     limit = max_steps if max_steps is not None else 2 * maxlen + 1
+    steps = 0
     while act.size and steps < limit:
         steps += 1
         cand = nbr[pos]
-        w = weights[pos * 9 + head] if heading_dependent else weights[pos]
-        w = w * ~vis[row[:, None] + cand]
-        cum = np.cumsum(w, axis=1)
+        w = weights[ph]
+        np.putmask(w, vis[row[:, None] + cand], 0.0)
+        cum = w.cumsum(axis=1)
         total = cum[:, 7]
-        stuck = total <= 0.0
-        if stuck.any():
-            keep = np.ones(act.size, dtype=bool)
-            for i in np.flatnonzero(stuck):
-                a = act[i]
-                trapped[a] = True
-                stack = cells[a, : d[i]]
-                if trap == "backtrack":
-                    open_ = (~vis[row[i] + nbr[stack]]).any(axis=1).nonzero()[0]
-                else:
-                    open_ = stack[:0]
-                if open_.size == 0:
-                    keep[i] = False  # abandoned: nowhere left to go
-                    depth[a] = d[i]
-                    continue
-                j = int(open_[-1])
-                d[i], pos[i], head[i] = j + 1, stack[j], moves[a, j] + 1
-                cand[i] = nbr[pos[i]]
-                wi = weights[pos[i] * 9 + head[i]] if heading_dependent else weights[pos[i]]
-                w[i] = wi * ~vis[row[i] + cand[i]]
-                cum[i] = np.cumsum(w[i])
-                total[i] = cum[i, 7]
-            if not keep.all():
-                act, pos, head, d, row = act[keep], pos[keep], head[keep], d[keep], row[keep]
+        if not total.all():
+            # dead ends: backtrack to the deepest cell of the path with an open neighbour
+            si = np.flatnonzero(total == 0.0)
+            sa = act[si]
+            trapped[sa] = True
+            if trap == "backtrack":
+                ds = d[si]
+                dm = int(ds.max())
+                stacks = cells[sa, :dm]
+                open_ = ~vis[row[si][:, None, None] + nbr[stacks]]
+                open_ = open_.any(axis=2) & (np.arange(dm)[None, :] < ds[:, None])
+                ok = open_.any(axis=1)
+                j = dm - 1 - np.argmax(open_[:, ::-1], axis=1)
+                back, sb, jb = si[ok], sa[ok], j[ok]
+                if back.size:
+                    d[back] = jb + 1
+                    pos[back] = cells[sb, jb]
+                    ph[back] = pos[back] * 9 + moves[sb, jb] + 1
+                    cand[back] = nbr[pos[back]]
+                    wb = weights[ph[back]]
+                    np.putmask(wb, vis[row[back][:, None] + cand[back]], 0.0)
+                    w[back] = wb
+                    cum[back] = wb.cumsum(axis=1)
+                    total = cum[:, 7]
+                dead = si[~ok]  # an ant back at the start with nothing open: abandoned
+            else:
+                dead = si
+            if dead.size:
+                depth[act[dead]] = d[dead]
+                keep = np.ones(act.size, dtype=bool)
+                keep[dead] = False
+                act, pos, ph, d, row, base = (
+                    act[keep], pos[keep], ph[keep], d[keep], row[keep], base[keep]
+                )
                 cand, w, cum, total = cand[keep], w[keep], cum[keep], total[keep]
                 if not act.size:
                     break
         # u < total strictly, so the first cumulative weight above u has a positive weight
-        u = rng.random(act.size) * (total * shrink)
-        k = (cum <= u[:, None]).sum(axis=1)
+        u = rng.uniform(0.0, shrink, act.size)
+        u *= total
+        k = np.argmax(cum > u[:, None], axis=1)
         if q0 > 0.0:
             greedy = rng.random(act.size) < q0
             k = np.where(greedy, np.argmax(w, axis=1), k)
-        new = cand[lanes[: act.size], k]
+        new = cand.reshape(-1)[lanes8[: act.size] + k]
         if local_update is not None:
             xi, tau0 = local_update
             tau[pos, k] = (1.0 - xi) * tau[pos, k] + xi * tau0
-            weights[pos, k] = eta[pos, k] * (tau[pos, k] if alpha == 1.0 else tau[pos, k] ** alpha)
-        cells[act, d] = new
-        moves[act, d] = k
+            weights[pos * 9 + np.arange(9)[:, None], k] = eta[pos, k] * (
+                tau[pos, k] if alpha == 1.0 else tau[pos, k] ** alpha
+            )
+        at = base + d
+        cells_flat[at] = new
+        moves_flat[at] = k
         vis[row + new] = True
         d += 1
         pos = new
-        head = k + 1
+        ph = new * 9 + k + 1
         done = new == goal
         if done.any():
             fin = act[done]
             arrived[fin] = True
             depth[fin] = d[done]
             go = ~done
-            act, pos, head, d, row = act[go], pos[go], head[go], d[go], row[go]
+            act, pos, ph, d, row, base = act[go], pos[go], ph[go], d[go], row[go], base[go]
     depth[act] = d  # ants out of steps: abandoned, their partial paths kept for inspection
     return Walks(cells, moves, depth, arrived, trapped, steps)
 

@@ -1,0 +1,207 @@
+"""Reproduce the paper's Table 1: AS, ACS and IACA, 10 runs each, on 20x20, 30x30 and 50x50 maps.
+
+Runs every algorithm with the paper's settings (m = 50 ants, NC_max = 200, alpha = 1, beta = 6,
+rho = 0.1, Q = 10, x = y = 1) for seeds 0-9 on the bundled maps ``g20_classic_weilei001``,
+``paperlike_30x30`` and ``paperlike_50x50`` (start top-left, goal bottom-right, no corner
+cutting), and writes to ``benchmarks/results/``:
+
+* ``table1.md`` -- Table 1's columns (optimal = best of the 10 runs, average path length,
+  minimum number of iterations, turns of the optimal path) plus the exact optimum (shortest L,
+  its fewest turns, min S), each algorithm's gap to it, and the time per run;
+* ``table1.json`` -- every run's numbers;
+* ``fig_20x20.png``, ``fig_30x30.png``, ``fig_50x50.png`` -- paths, turns and convergence
+  curves of AS, ACS and IACA (seed 0), like the paper's Figures 4-6.
+
+Each baseline runs twice: with the paper's ``eta = 1/d_ij`` ("distance") and with the
+goal-distance heuristic of published codes ("goal"); the row names say which.
+
+Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from aco.baselines import AntColonySystem, AntSystem
+from aco.exact import fewest_turns_shortest, min_score_path, shortest_path
+from aco.grid import default_endpoints, load_map
+from aco.iaca import IACA
+
+MAPS = [("20x20", "g20_classic_weilei001"), ("30x30", "paperlike_30x30"),
+        ("50x50", "paperlike_50x50")]
+
+# the paper's Table 1 (its own, unpublished maps): optimal L, average L, min iterations, turns
+PAPER = {
+    ("20x20", "AS"): (32.60, 32.76, 81, 6), ("20x20", "ACS"): (32.60, 33.00, 56, 10),
+    ("20x20", "IACA"): (32.60, 32.60, 35, 2),
+    ("30x30", "AS"): (50.80, 51.20, 84, 9), ("30x30", "ACS"): (51.20, 51.55, 65, 17),
+    ("30x30", "IACA"): (49.60, 49.90, 61, 5),
+    ("50x50", "AS"): (93.80, 97.00, 174, 37), ("50x50", "ACS"): (98.60, 100.60, 97, 53),
+    ("50x50", "IACA"): (89.60, 90.20, 113, 4),
+}
+
+
+def algorithms(n_iterations: int):
+    """(row name, paper row, planner) for every algorithm variant of the table."""
+    common = dict(n_ants=50, n_iterations=n_iterations, alpha=1.0, beta=6.0, rho=0.1, Q=10.0)
+    return [
+        ("AS (eta=1/d_ij)", "AS", AntSystem(heuristic="distance", **common)),
+        ("AS (eta=1/d_jg)", "AS", AntSystem(heuristic="goal", **common)),
+        ("ACS (eta=1/d_ij)", "ACS", AntColonySystem(heuristic="distance", **common)),
+        ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
+        ("IACA (paper)", "IACA", IACA(**common)),
+    ]
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write a text file via a temp file in the same folder and ``os.replace``."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def machine() -> str:
+    """One line naming the machine and its load."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the table; returns 0."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--iterations", type=int, default=200)
+    ap.add_argument("--maps", nargs="*", default=[m[0] for m in MAPS])
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(args.seeds))
+    start_machine = machine()
+    print(f"machine at start: {start_machine}", flush=True)
+    runs: dict = {}
+    rows: list[str] = []
+    t_all = time.perf_counter()
+    for size, name in MAPS:
+        if size not in args.maps:
+            continue
+        grid = load_map(name)
+        start, goal = default_endpoints(grid)
+        sp = shortest_path(grid, start, goal)
+        ft = fewest_turns_shortest(grid, start, goal)
+        ms = min_score_path(grid, start, goal)
+        # best of 5 repetitions: the exact searches take milliseconds, noise matters
+        t_exact = {}
+        for label, fn in (("A*", shortest_path), ("fewest turns", fewest_turns_shortest),
+                          ("min S", min_score_path)):
+            t_exact[label] = min(fn(grid, start, goal).elapsed_s for _ in range(5))
+        runs[size] = {"map": name, "exact": {
+            "shortest_length": sp.length, "fewest_turns_of_shortest": ft.turns,
+            "min_score": ms.score, "min_score_length": ms.length, "min_score_turns": ms.turns,
+            "time_ms": {k: v * 1e3 for k, v in t_exact.items()}}, "algorithms": {}}
+        print(f"{size} {name}: L* {sp.length:.2f} (fewest turns {ft.turns}), S* {ms.score:.2f} "
+              f"(L {ms.length:.2f}, T {ms.turns}); exact ms: "
+              + ", ".join(f"{k} {v * 1e3:.1f}" for k, v in t_exact.items()), flush=True)
+        figure_results = {}
+        for row, paper_row, planner in algorithms(args.iterations):
+            results = [planner.plan(grid, start, goal, seed=s) for s in seeds]
+            found = [r for r in results if r.path]
+            lengths = [r.length for r in found]
+            best = min(found, key=lambda r: (r.length, r.turns)) if found else None
+            conv = [r.converged_iteration for r in found]
+            times = [r.elapsed_s for r in results]
+            entry = {
+                "paper_row": paper_row,
+                "runs": [{"seed": r.seed, "length": r.length if r.path else None,
+                          "turns": r.turns, "score": r.score if r.path else None,
+                          "converged_iteration": r.converged_iteration,
+                          "trapped_ants": r.trapped_ants, "abandoned_ants": r.abandoned_ants,
+                          "elapsed_s": r.elapsed_s} for r in results],
+                "params": {k: v for k, v in planner.get_params().items()},
+            }
+            runs[size]["algorithms"][row] = entry
+            if best is None:
+                rows.append(f"| {size} | {row} | - | - | - | - | - | - | - | "
+                            f"{statistics.mean(times):.2f} |")
+                continue
+            scores = [r.score for r in found]
+            ants = planner.n_ants * planner.n_iterations
+            abandoned = statistics.mean(r.abandoned_ants / ants for r in results)
+            rows.append(
+                f"| {size} | {row} | {best.length:.2f} | {statistics.mean(lengths):.2f} | "
+                f"{min(conv)} ({statistics.mean(conv):.0f}) | {best.turns} | "
+                f"{min(scores):.2f} | {best.length - sp.length:+.2f} | "
+                f"{min(scores) - ms.score:+.2f} | {abandoned:.0%} | "
+                f"{statistics.mean(times):.2f} |"
+            )
+            print(rows[-1], flush=True)
+            if "1/d_ij" in row or row.startswith("IACA"):
+                figure_results[paper_row] = results[0]
+        rows.append(
+            f"| {size} | exact | {sp.length:.2f} | - | - | {ft.turns} | {ms.score:.2f} | "
+            f"0 | 0 | - | {sum(t_exact.values()):.3f} |"
+        )
+        if not args.no_figures:
+            from aco.plotting import plan_figure, save_figure
+
+            save_figure(plan_figure(grid, figure_results, f"({size})"),
+                        args.out / f"fig_{size}.png")
+    end_machine = machine()
+    total = time.perf_counter() - t_all
+    header = [
+        "| map | algorithm | optimal L | average L | min iterations (mean) | turns of optimal "
+        "| best S | L - L* | S - S* | abandoned ants | s per run |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    paper = ["| map | algorithm | optimal L | average L | min iterations | turns of optimal |",
+             "|---|---|---|---|---|---|"]
+    paper += [f"| {m} | {a} | {v[0]:.2f} | {v[1]:.2f} | {v[2]} | {v[3]} |"
+              for (m, a), v in PAPER.items()]
+    text = "\n".join([
+        "# Table 1, measured",
+        "",
+        f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, beta=6, "
+        "rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, goal "
+        "bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the turns of that "
+        "path; 'min iterations' the least (mean) iteration at which a run first found its final "
+        "best; the 'exact' row gives the shortest length L*, the fewest turns among shortest "
+        "paths and the minimum S* = L + T, and its time in seconds (all three searches). "
+        "'abandoned ants' is the mean share of ant walks that did not reach the goal.",
+        "",
+        *header, *rows,
+        "",
+        f"Machine at start: {start_machine}.  ",
+        f"Machine at end: {end_machine}.  ",
+        f"Total wall time {total:.0f} s.",
+        "",
+        "## The paper's Table 1 (its own maps, which are not published)",
+        "",
+        *paper,
+        "",
+    ])
+    atomic_write(args.out / "table1.md", text)
+    atomic_write(args.out / "table1.json", json.dumps(runs, indent=1, default=str))
+    print(f"wrote {args.out / 'table1.md'} ({total:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
