@@ -106,3 +106,14 @@ def test_ant_paths_are_legal_and_simple(grid, cut, seed):
         for (r0, c0), (r1, c1) in zip(path, path[1:], strict=False):
             k = [tuple(m) for m in MOVES8.tolist()].index((r1 - r0, c1 - c0))
             assert is_legal_move(grid, (r0, c0), k, corner_cutting=cut)
+
+
+def test_generator_reproduces_the_bundled_maps(tmp_path):
+    from aco.mapgen import main as mapgen
+
+    assert mapgen(["--out", str(tmp_path)]) == 0
+    for size in (30, 50):
+        name = f"paperlike_{size}x{size}"
+        assert (tmp_path / f"{name}.txt").read_text().splitlines() == [
+            " ".join("1" if v else "0" for v in row) for row in load_map(name)
+        ]
