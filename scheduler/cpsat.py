@@ -16,6 +16,7 @@ other always share a 2x2 window, and two cells of a 2x2 window are always within
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -125,14 +126,27 @@ def _window_corners(n: int) -> range:
     return range(max(n - 1, 1))
 
 
+class OutOfTime(Exception):
+    """The time limit passed while a model was being built."""
+
+
+def _check_time(deadline_at: float | None) -> None:
+    if deadline_at is not None and time.perf_counter() >= deadline_at:
+        raise OutOfTime
+
+
 def build_model(
     view: TimeExpandedView,
     horizon: int,
     *,
     latest_objective: bool = False,
     cells_objective: bool = False,
+    deadline_at: float | None = None,
 ) -> _Model:
-    """Build the occupancy model in which every droplet is parked at its sink by ``horizon``."""
+    """Build the occupancy model in which every droplet is parked at its sink by ``horizon``.
+
+    Raises :class:`OutOfTime` once ``time.perf_counter()`` passes ``deadline_at``.
+    """
     m = _Model(view, horizon)
     model = m.model
     drops = view.droplets
@@ -152,6 +166,7 @@ def build_model(
 
     # Occupancy variables, pruned by earliest arrival and latest departure.
     for d, drop in enumerate(drops):
+        _check_time(deadline_at)
         fwd, bwd = dists[d]
         ok = (fwd < UNREACHABLE) & (bwd < UNREACHABLE) & (fwd + bwd <= horizon)
         cells = [(int(cx), int(cy)) for cx, cy in zip(*np.nonzero(ok), strict=True)]
@@ -160,16 +175,16 @@ def build_model(
             layer = {}
             for c in cells:
                 if fwd[c] <= t <= horizon - bwd[c]:
-                    layer[c] = model.NewBoolVar(f"x{d}_{t}_{c[0]}_{c[1]}")
+                    layer[c] = model.new_bool_var(f"x{d}_{t}_{c[0]}_{c[1]}")
             layers.append(layer)
             n_x += len(layer)
         m.x.append(layers)
 
         block = view.start_block(d)
-        model.Add(layers[0][drop.source] == 1)
+        model.add(layers[0][drop.source] == 1)
         for t in range(horizon + 1):
             layer = layers[t]
-            model.AddExactlyOne(layer.values())
+            model.add_exactly_one(layer.values())
             if t == 0:
                 continue
             prev = layers[t - 1]
@@ -179,19 +194,19 @@ def build_model(
                     a = (c[0] - dx, c[1] - dy)
                     if a in prev and _can_step(view, block, a, c):
                         preds.append(prev[a])
-                model.AddBoolOr([v.Not(), *preds])
+                model.add_bool_or([v.negated(), *preds])
             for a, v in prev.items():
                 succs = []
                 for dx, dy in STEPS:
                     c = (a[0] + dx, a[1] + dy)
                     if c in layer and _can_step(view, block, a, c):
                         succs.append(layer[c])
-                model.AddBoolOr([v.Not(), *succs])
+                model.add_bool_or([v.negated(), *succs])
         # Rule 10: a droplet that reaches its sink stays there (also before the others arrive).
         sink = drop.sink
         for t in range(horizon):
             if sink in layers[t]:
-                model.AddImplication(layers[t][sink], layers[t + 1][sink])
+                model.add_implication(layers[t][sink], layers[t + 1][sink])
 
     # 3-pin nets: the two droplets may share cells; once they meet they move as one.
     for n in range(len(view.sub.nets)):
@@ -201,34 +216,34 @@ def build_model(
         a, b = (m.x[d] for d in ds)
         merged_prev = None
         for t in range(horizon + 1):
-            merged = model.NewBoolVar(f"merged{n}_{t}")
+            merged = model.new_bool_var(f"merged{n}_{t}")
             if merged_prev is not None:
-                model.AddImplication(merged_prev, merged)
+                model.add_implication(merged_prev, merged)
             merged_prev = merged
             for c in set(a[t]) | set(b[t]):
                 va, vb = a[t].get(c), b[t].get(c)
                 if va is not None and vb is not None:
-                    model.AddBoolOr([va.Not(), vb.Not(), merged])
-                    model.AddImplication(va, vb).OnlyEnforceIf(merged)
-                    model.AddImplication(vb, va).OnlyEnforceIf(merged)
+                    model.add_bool_or([va.negated(), vb.negated(), merged])
+                    model.add_implication(va, vb).only_enforce_if(merged)
+                    model.add_implication(vb, va).only_enforce_if(merged)
                 else:
-                    model.AddImplication(merged, (va if va is not None else vb).Not())
-        model.Add(merged_prev == 1)
+                    model.add_implication(merged, (va if va is not None else vb).negated())
+        model.add(merged_prev == 1)
 
-    n_win = _add_fluidic(m)
+    n_win = _add_fluidic(m, deadline_at)
 
     if latest_objective:
         m.first = lb
-        m.arrived = [model.NewBoolVar(f"arrived{t}") for t in range(lb, horizon + 1)]
+        m.arrived = [model.new_bool_var(f"arrived{t}") for t in range(lb, horizon + 1)]
         for i, t in enumerate(range(lb, horizon + 1)):
             if i + 1 < len(m.arrived):
-                model.AddImplication(m.arrived[i], m.arrived[i + 1])
+                model.add_implication(m.arrived[i], m.arrived[i + 1])
             for d, drop in enumerate(drops):
                 v = m.x[d][t].get(drop.sink)
-                model.AddImplication(m.arrived[i], v if v is not None else model.NewConstant(0))
-        model.Add(m.arrived[-1] == 1)
+                model.add_implication(m.arrived[i], v if v is not None else model.new_constant(0))
+        model.add(m.arrived[-1] == 1)
         # latest arrival T = horizon - sum(arrived[t] for t < horizon)
-        model.Maximize(sum(m.arrived))
+        model.maximize(sum(m.arrived))
     if cells_objective:
         pins = {c for net in view.sub.nets for c in (*net.sources, net.sink)}
         for d in range(len(drops)):
@@ -238,9 +253,9 @@ def build_model(
                         continue
                     u = m.used.get(c)
                     if u is None:
-                        u = m.used[c] = model.NewBoolVar(f"used{c[0]}_{c[1]}")
-                    model.AddImplication(v, u)
-        model.Minimize(sum(m.used.values()))
+                        u = m.used[c] = model.new_bool_var(f"used{c[0]}_{c[1]}")
+                    model.add_implication(v, u)
+        model.minimize(sum(m.used.values()))
     m.stats = {"x": n_x, "windows": n_win, "cells": w * h}
     return m
 
@@ -249,13 +264,13 @@ def _or_lit(model: cp_model.CpModel, lits: list, name: str):
     """A literal implied by each of ``lits`` (the literal itself when there is one)."""
     if len(lits) == 1:
         return lits[0]
-    p = model.NewBoolVar(name)
+    p = model.new_bool_var(name)
     for v in lits:
-        model.AddImplication(v, p)
+        model.add_implication(v, p)
     return p
 
 
-def _add_fluidic(m: _Model) -> int:
+def _add_fluidic(m: _Model, deadline_at: float | None = None) -> int:
     """Static and dynamic fluidic rules as one at-most-one per 2x2 window and cycle pair.
 
     For window W and cycles (t, t+1), each net (or waste group) present in W at t or t+1 is one
@@ -308,7 +323,9 @@ def _add_fluidic(m: _Model) -> int:
     count = 0
     pairs = [(t, t + 1) for t in range(horizon)] if horizon > 0 else [(0, 0)]
     wins = {win for win, _ in pres}
-    for win in wins:
+    for i, win in enumerate(wins):
+        if i % 64 == 0:
+            _check_time(deadline_at)
         for t0, t1 in pairs:
             keys = set(pres.get((win, t0), {})) | set(pres.get((win, t1), {}))
             if len({n for n, _ in keys}) < 2:
@@ -340,10 +357,10 @@ def _add_fluidic(m: _Model) -> int:
                         continue
                     for kb in gkeys:
                         if kb[0] != ka[0] and (kb[1] or kb[0] > ka[0]):
-                            model.AddBoolOr([q[ka].Not(), q[kb].Not()])
+                            model.add_bool_or([q[ka].negated(), q[kb].negated()])
                             count += 1
             if len(entities) >= 2:
-                model.AddAtMostOne(entities)
+                model.add_at_most_one(entities)
                 count += 1
     return count
 
@@ -364,7 +381,7 @@ def _hint(m: _Model, hint: SubproblemSolution | None) -> None:
         for t, layer in enumerate(m.x[d]):
             pos = tuple(r.at(t))
             for c, v in layer.items():
-                m.model.AddHint(v, c == pos)
+                m.model.add_hint(v, c == pos)
 
 
 def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
@@ -372,7 +389,7 @@ def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
     for d, drop in enumerate(m.view.droplets):
         cells: list[Cell] = []
         for layer in m.x[d]:
-            cell = next(c for c, v in layer.items() if solver.BooleanValue(v))
+            cell = next(c for c, v in layer.items() if solver.boolean_value(v))
             cells.append(cell)
             if cell == drop.sink:
                 break
@@ -408,51 +425,72 @@ class _Outcome:
 
 def _solve_feasible(view, horizon, deadline_at, workers, seed, hint, cells=False) -> _Outcome:
     """Is there a routing with every droplet parked by ``horizon``? (optionally fewest cells)"""
-    m = build_model(view, horizon, cells_objective=cells)
+    try:
+        m = build_model(view, horizon, cells_objective=cells, deadline_at=deadline_at)
+    except OutOfTime:
+        return _Outcome("unknown", None, None, log=[f"T={horizon}: out of time building"])
     if m.empty:
         return _Outcome("infeasible", None, None, log=[m.empty])
     _hint(m, hint)
     solver = _solver(deadline_at - time.perf_counter(), workers, seed)
-    st = STATUS_NAMES[solver.Solve(m.model)]
+    st = STATUS_NAMES[solver.solve(m.model)]
     out = _Outcome(st, _extract(m, solver) if st in ("optimal", "feasible") else None, None)
     if cells and out.routes is not None:
-        out.cells = round(solver.ObjectiveValue())
-        out.cells_bound = round(solver.BestObjectiveBound())
-    out.log.append(f"T={horizon}: {st} ({solver.WallTime():.2f}s, {m.stats['x']} x-vars)")
+        out.cells = round(solver.objective_value)
+        out.cells_bound = round(solver.best_objective_bound)
+    out.log.append(f"T={horizon}: {st} ({solver.wall_time:.2f}s, {m.stats['x']} x-vars)")
     return out
 
 
 def _deepening(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
-    """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal."""
+    """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal.
+
+    With a hint whose latest arrival is ``ub``, T = ub is solved first (quick: the hint is a
+    complete solution), so that running out of time later still leaves a feasible answer.
+    """
     log: list[str] = []
+    best = None
+    if hint is not None and ub > lb:
+        out = _solve_feasible(view, ub, deadline_at, workers, seed, hint)
+        log += out.log
+        best = out.routes
+        if best is not None:
+            ub -= 1
     for t in range(lb, ub + 1):
         if time.perf_counter() >= deadline_at:
-            return _Outcome("unknown", None, t, log=[*log, f"T={t}: out of time"])
+            log.append(f"T={t}: out of time")
+            return _Outcome("feasible" if best else "unknown", best, t, log=log)
         out = _solve_feasible(view, t, deadline_at, workers, seed, hint)
         log += out.log
         if out.status == "infeasible":
             continue
         if out.routes is not None:
             return _Outcome("optimal", out.routes, t, log=log)
-        return _Outcome("unknown", None, t, log=log)
+        return _Outcome("feasible" if best else "unknown", best, t, log=log)
+    if best is not None:
+        return _Outcome("optimal", best, ub + 1, log=log)
     return _Outcome("infeasible", None, ub + 1, log=log)
 
 
 def _direct(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
     """One model with horizon ``ub`` that minimises the latest arrival."""
-    m = build_model(view, ub, latest_objective=True)
+    try:
+        m = build_model(view, ub, latest_objective=True, deadline_at=deadline_at)
+    except OutOfTime:
+        return _Outcome("unknown", None, lb, log=[f"T<={ub}: out of time building"])
     if m.empty:
         return _Outcome("infeasible", None, ub + 1, log=[m.empty])
     _hint(m, hint)
     solver = _solver(deadline_at - time.perf_counter(), workers, seed)
-    st = STATUS_NAMES[solver.Solve(m.model)]
-    log = [f"direct T<={ub}: {st} ({solver.WallTime():.2f}s, {m.stats['x']} x-vars)"]
+    st = STATUS_NAMES[solver.solve(m.model)]
+    log = [f"direct T<={ub}: {st} ({solver.wall_time:.2f}s, {m.stats['x']} x-vars)"]
     if st in ("optimal", "feasible"):
-        bound = ub - round(solver.BestObjectiveBound()) + 1
+        bound = ub - round(solver.best_objective_bound) + 1
         return _Outcome(st, _extract(m, solver), max(bound, lb), log=log)
     if st == "infeasible":
         return _Outcome(st, None, ub + 1, log=log)
-    bound = ub - round(solver.BestObjectiveBound()) + 1 if solver.BestObjectiveBound() else lb
+    obj_bound = solver.best_objective_bound
+    bound = ub - round(obj_bound) + 1 if math.isfinite(obj_bound) else lb
     return _Outcome(st, None, max(lb, min(bound, ub)), log=log)
 
 
@@ -490,6 +528,7 @@ def solve_subproblem(
     if strategy not in ("deepening", "direct"):
         raise ValueError(f"strategy must be 'deepening' or 'direct', not {strategy!r}")
     start = time.perf_counter()
+    cpu0 = time.process_time()
     deadline_at = start + time_limit
     view = TimeExpandedView(problem, sub, horizon)
     cap = view.horizon
@@ -500,7 +539,7 @@ def solve_subproblem(
             index=sub.index,
             routed=routes is not None,
             droplets=routes or [],
-            cpu_time=time.perf_counter() - start,
+            cpu_time=time.process_time() - cpu0,
             reason=reason,
             status=status,
             bound=bound,
@@ -524,8 +563,10 @@ def solve_subproblem(
         run = _deepening if strategy == "deepening" else _direct
         out = run(view, lb, ub, deadline_at, workers, seed, hint)
         if out.routes is None and ub < cap and out.status == "infeasible":
-            # The hint was better than anything we found: cannot happen if the model is right.
-            out.status, out.log = "unknown", [*out.log, "hint bound contradicted"]
+            # Nothing up to the hint's latest arrival: the hint breaks a rule. Search on.
+            more = run(view, ub + 1, cap, deadline_at, workers, seed, None)
+            more.log = [*out.log, "the hint is not a legal routing", *more.log]
+            out = more
         reason = "; ".join(out.log)
         if out.routes is None:
             if out.status == "infeasible":
@@ -543,10 +584,7 @@ def solve_subproblem(
         if t_status == "given":
             return result(cells_out.status, None, None, "; ".join(log))
         return result("feasible", out.routes, t_bound, "; ".join(log))
-    status = (
-        "optimal"
-        if cells_out.status == "optimal" and t_status in ("optimal", "given")
-        else ("feasible")
-    )
+    proven = cells_out.status == "optimal" and t_status in ("optimal", "given")
+    status = "optimal" if proven else "feasible"
     log.append(f"cells {cells_out.cells} (bound {cells_out.cells_bound})")
     return result(status, cells_out.routes, t_bound, "; ".join(log))

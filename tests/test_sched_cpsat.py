@@ -9,7 +9,7 @@ from collections import deque
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dmfb.model import Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
+from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.validate import validate
 from scheduler.cpsat import lower_bound, solve_subproblem
 
@@ -208,3 +208,31 @@ def test_strategies_agree():
     a = solve_subproblem(p, sub, strategy="deepening", horizon=12)
     b = solve_subproblem(p, sub, strategy="direct", horizon=12)
     assert a.status == b.status == "optimal" and a.latest_arrival == b.latest_arrival
+
+
+def test_illegal_hint_does_not_mislead():
+    """A hint that breaks the rules (droplets collide) only costs time, never the optimum."""
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (4, 4)), Net("b", ((4, 0),), (0, 4))))
+    p = Problem("h", 5, 5, (sub,), 20)
+    bad = SubproblemSolution(
+        1,
+        True,
+        [
+            DropletRoute(
+                "a",
+                (0, 0),
+                (4, 4),
+                [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2), (3, 2), (4, 2), (4, 3), (4, 4)],
+            ),
+            DropletRoute(
+                "b",
+                (4, 0),
+                (0, 4),
+                [(4, 0), (3, 0), (3, 1), (2, 1), (2, 2), (1, 2), (0, 2), (0, 3), (0, 4)],
+            ),
+        ],
+    )
+    want = brute_force(p, sub, 12)
+    sol = solve_subproblem(p, sub, horizon=12, hint=bad, objective="cells")
+    assert sol.status == "optimal" and sol.latest_arrival == want == sol.bound
+    assert validate(p, Solution("h", [sol])) == []
