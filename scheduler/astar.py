@@ -164,7 +164,10 @@ def astar(
         )
 
     if goal.park:
-        park = _time_slices(res.park_masks(d), cycles)[:, gx, gy] & ok_arr[:, gx, gy]
+        col = res.park_column(d, goal.cell)
+        if col.shape[0] < cycles:
+            col = np.concatenate([col, np.repeat(col[-1:], cycles - col.shape[0])])
+        park = col[:cycles] & ok_arr[:, gx, gy]
     else:
         park = ok_arr[:, gx, gy]
     far = 2 * cycles + big  # a distance past any deadline: unreachable

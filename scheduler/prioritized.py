@@ -16,6 +16,10 @@ When a net cannot be routed by the deadline the repair loop runs, within the tim
 3. a router that is not complete (the ant colony) also gets start stalls: the droplet waits
    ``k`` cycles at its source, then searches.
 
+Where plain prioritised routing fails within ``forward_share`` of the budget (dense chips
+where early droplets park in the others' way), the subproblem is also searched backwards
+in time: droplets then depart as late as they can and all arrive by a common cycle.
+
 A post-pass lowers the latest arrival: it asks for a solution with every arrival below the
 best one, starting with the latest net first, until that fails or the lower bound (every
 net alone on the chip) is met.
@@ -33,10 +37,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from heapq import heappop, heappush
 
 import numpy as np
 
-from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from dmfb.model import Cell, DropletRoute, Net, Problem, Rect, Subproblem, SubproblemSolution
 from scheduler.base import DropletRouter, Goal
 from scheduler.view import Reservations, TimeExpandedView
 
@@ -93,14 +98,16 @@ def initial_order(view: TimeExpandedView, units: list[Unit]) -> list[Unit]:
 def routes_conflict(view: TimeExpandedView, i: int, ri: list[Cell], j: int, rj: list[Cell]) -> bool:
     """True if droplets ``i`` and ``j`` on routes ``ri``, ``rj`` (parked after) break a rule."""
     n = max(len(ri), len(rj)) + 1
-    li, lj = len(ri) - 1, len(rj) - 1
-    for t in range(n):
-        a = ri[min(t, li)]
-        for s in (t - 1, t, t + 1):
-            if s < 0:
-                continue
-            b = rj[min(s, lj)]
-            if abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1 and not view.exempt(i, j, a, b):
+    a = np.asarray(ri)[np.minimum(np.arange(n), len(ri) - 1)]
+    b = np.asarray(rj)[np.minimum(np.arange(n), len(rj) - 1)]
+    for off in (-1, 0, 1):
+        # a at t against b at t + off
+        aa = a[max(0, -off) : n - max(0, off)]
+        bb = b[max(0, off) : n - max(0, -off)]
+        hit = np.flatnonzero((np.abs(aa - bb) <= 1).all(axis=1))
+        for k in hit:
+            ca, cb = tuple(int(v) for v in aa[k]), tuple(int(v) for v in bb[k])
+            if not view.exempt(i, j, ca, cb):
                 return True
     return False
 
@@ -123,6 +130,124 @@ def _impossible(view: TimeExpandedView) -> str:
     return ""
 
 
+def _soft_route(
+    view: TimeExpandedView,
+    hard: Reservations,
+    others: list[list[Cell]],
+    d: int,
+    deadline: int,
+    penalty: int = 8,
+) -> list[Cell] | None:
+    """Droplet ``d``'s route that honours ``hard`` and crosses the zones of the ``others``
+    routes as little as possible (each cycle spent in one costs ``penalty`` extra cycles):
+    Dijkstra over (cell, cycle)."""
+    soft = Reservations(view)
+    for k, r in enumerate(others):
+        soft.reserve(len(view.droplets) + k, r)
+    w, h = view.width, view.height
+    ncell = w * h
+    cycles = deadline + 1
+
+    def slices(a: np.ndarray) -> np.ndarray:
+        if a.shape[0] >= cycles:
+            return a[:cycles]
+        return np.concatenate([a, np.repeat(a[-1:], cycles - a.shape[0], axis=0)])
+
+    ok = (slices(hard.allowed_masks(d)) & view.passable_mask(d)[None]).reshape(-1).tolist()
+    zone = slices(soft.zone).astype(np.int64)
+    cost = (zone.reshape(cycles, -1) * penalty).reshape(-1).tolist()
+    sx, sy = view.droplets[d].sink
+    sink = sx * h + sy
+    col = hard.park_column(d, (sx, sy))
+    park_ok = slices(col[:, None])[:, 0].tolist()
+    tail = zone[:, sx, sy]
+    forever = int(soft.zone[-1, sx, sy]) * penalty * 100
+    park_cost = (np.cumsum(tail[::-1])[::-1] * penalty + forever).tolist()
+    sb = view.start_block(d)
+    inblock = sb.reshape(-1).tolist() if sb is not None else None
+    nbrs = view.neighbours()
+    src = view.droplets[d].source
+    c0 = src[0] * h + src[1]
+    if not ok[c0]:
+        return None
+    # A* with the BFS distance (every cycle costs at least one) and the deadline as bounds.
+    far = view.distances(d)
+    if far[c0] < 0:
+        return None
+    best = {c0: cost[c0]}
+    parent: dict[int, int] = {}
+    heap = [(cost[c0] + far[c0], cost[c0], c0)]
+    while heap:
+        _, g, s = heappop(heap)
+        if best.get(s, -1) != g:
+            continue
+        t, c = divmod(s, ncell)
+        if c == sink and park_ok[t]:
+            out = []
+            while True:
+                out.append(divmod(s % ncell, h))
+                if s == c0:
+                    break
+                s = parent[s]
+            return [(int(x), int(y)) for x, y in reversed(out)]
+        if c == sink or t + 1 >= cycles:
+            continue
+        t1 = t + 1
+        base = t1 * ncell
+        for nc in nbrs[c]:
+            ns = base + nc
+            if not ok[ns]:
+                continue
+            hv = far[nc]
+            if hv < 0 or t1 + hv > deadline:
+                continue
+            if inblock is not None and inblock[nc] and not inblock[c]:
+                continue
+            ng = g + 1 + cost[ns] + (park_cost[t1] if nc == sink else 0)
+            if ng < best.get(ns, 1 << 60):
+                best[ns] = ng
+                parent[ns] = s
+                heappush(heap, (ng + hv, ng, ns))
+    return None
+
+
+def _reversed_view(problem: Problem, sub: Subproblem) -> TimeExpandedView | None:
+    """The subproblem run backwards in time: each droplet starts at its sink and ends at its
+    source. The fluidic rules are symmetric in time, so a reversed solution with common end
+    ``T``, read backwards, is a forward one in which every droplet departs as late as it
+    can and all arrive by ``T``. Each sink becomes a one-cell module its droplet may leave
+    but never re-enter (forwards: it never passes over its sink before it arrives there).
+
+    None where the reversal does not apply: 3-pin nets (merging would become splitting),
+    waste reservoirs, droplets starting inside a module, or a source on another's sink.
+    """
+    sinks = {net.sink for net in sub.nets}
+    for net in sub.nets:
+        if net.is_three_pin or net.to_waste or net.sources[0] == net.sink:
+            return None
+        if sub.is_blocked(net.sources[0]) or net.sources[0] in sinks:
+            return None
+    nets = tuple(
+        Net(net.name, (net.sink,), net.sources[0], net.source_names, net.sink_name)
+        for net in sub.nets
+    )
+    blocks = sub.blocks + tuple(Rect(x, y, x, y, "sink") for x, y in sorted(sinks))
+    rsub = Subproblem(sub.index, blocks, nets, sub.timing_constraint)
+    return TimeExpandedView(problem, rsub)
+
+
+def _unreverse(rview: TimeExpandedView, routes: dict[int, list[Cell]], t_star: int):
+    """Forward routes from the reversed ones: cell at t = reversed cell at T - t."""
+    out = {}
+    for d, rev in routes.items():
+        last = len(rev) - 1
+        fwd = [rev[min(t_star - t, last)] for t in range(t_star + 1)]
+        while len(fwd) > 1 and fwd[-2] == fwd[-1]:
+            fwd.pop()  # parked at the sink: the route ends on arrival
+        out[d] = fwd
+    return out
+
+
 class _OutOfTime(Exception):
     pass
 
@@ -130,12 +255,14 @@ class _OutOfTime(Exception):
 class PrioritizedScheduler:
     """Routes a subproblem net by net with ``router``, repairing failures (module doc).
 
-    * ``time_limit``: seconds for one subproblem, repair and post-pass included (None: 10 s);
+    * ``time_limit``: seconds for one subproblem, repair and post-pass included (None: 4.5 s);
     * ``seed``: for the random orders of the repair loop (and nothing else);
     * ``improve``: run the post-pass that lowers the latest arrival;
     * ``max_rips``: rip-ups per net before the loop restarts with a new order;
     * ``max_restarts``: orders tried before giving up (besides the time limit);
-    * ``max_start_stalls``: start stalls tried for a router that is not complete.
+    * ``max_start_stalls``: start stalls tried for a router that is not complete;
+    * ``reverse``: when the forward search fails within ``forward_share`` of the time limit,
+      route the time-reversed subproblem (latest departures, see :func:`_reversed_view`).
     """
 
     def __init__(
@@ -146,16 +273,20 @@ class PrioritizedScheduler:
         seed: int = 0,
         improve: bool = True,
         max_rips: int = 3,
-        max_restarts: int = 30,
+        max_restarts: int = 10_000,
         max_start_stalls: int = 4,
+        reverse: bool = True,
+        forward_share: float = 0.4,
     ):
         self.router = router
-        self.time_limit = 10.0 if time_limit is None else float(time_limit)
+        self.time_limit = 4.5 if time_limit is None else float(time_limit)
         self.seed = seed
         self.improve = improve
         self.max_rips = max_rips
         self.max_restarts = max_restarts
         self.max_start_stalls = max_start_stalls
+        self.reverse = reverse
+        self.forward_share = forward_share
         self.complete = bool(getattr(router, "complete", False))
         self.stats: dict[str, int] = {}
         self._mode = "start"
@@ -300,6 +431,17 @@ class PrioritizedScheduler:
                     alone.hold(d, drop.source)
             ideal = self._route_unit(view, alone, u, deadline)
             self._mode = mode
+            if ideal is not None and len(u.droplets) == 1 and placed:
+                # Prefer the route through as few routed droplets' zones as possible, so the
+                # rip-up disturbs little.
+                d = u.droplets[0]
+                alone.release(d)
+                # Detours beyond twice the direct arrival are not worth the search.
+                cap = min(deadline, 2 * len(ideal[d]) + 10)
+                soft = _soft_route(view, alone, [routes[j] for j in routes], d, cap)
+                alone.reserve(d, ideal[d])
+                if soft is not None:
+                    ideal = {d: soft}
             if ideal is None:
                 return None, u, f"no route by cycle {deadline} even with the other nets ripped up"
             if rips.get(u.net, 0) >= self.max_rips:
@@ -360,6 +502,7 @@ class PrioritizedScheduler:
         Each order is tried with waiting droplets held at cycle 0 only, then held parked at
         their sources until routed (which settles droplets queued in a corridor)."""
         tried: set[tuple[int, ...]] = set()
+        fails: dict[int, int] = {}
         reason = ""
         for _ in range(max(1, max_restarts // 2)):
             tried.add(tuple(u.net for u in order))
@@ -372,11 +515,14 @@ class PrioritizedScheduler:
                 reason = f"net {view.sub.nets[failed.net].name!r}: {why}"
                 if why.startswith("no route by cycle"):
                     return None, order, reason
+            fails[failed.net] = fails.get(failed.net, 0) + 1
             rest = [v for v in order if v.net != failed.net]
             nxt = [failed] + rest
             tries = 0
             while tuple(v.net for v in nxt) in tried and tries < 20:
-                nxt = [failed] + [rest[k] for k in rng.permutation(len(rest))]
+                # Random orders, nets that failed often drawn towards the front.
+                keys = {v.net: rng.random() / (1 + fails.get(v.net, 0)) for v in units}
+                nxt = sorted(units, key=lambda v: keys[v.net])
                 tries += 1
             order = nxt
         return None, order, reason
@@ -403,10 +549,24 @@ class PrioritizedScheduler:
             out.reason = reason
             out.cpu_time = time.process_time() - cpu0
             return out
+        rview = _reversed_view(problem, sub) if self.reverse else None
+        t_end = self._t_end
+        if rview is not None:
+            # Leave time for the reversed search should the forward one fail.
+            self._t_end = t_start + self.forward_share * self.time_limit
         try:
             best, order, reason = self._search(view, units, order, deadline, rng, self.max_restarts)
+        except _OutOfTime:
+            best = None
+            reason = reason or "forward search out of time"
+        self._t_end = t_end
+        try:
+            bound = self._lower_bound(view, units)
+            if best is None and rview is not None:
+                best, why = self._solve_reversed(rview, bound, deadline, rng)
+                reason = reason if best is not None or not why else f"{reason}; reversed: {why}"
             if best is not None and self.improve:
-                best, order = self._improve(view, units, order, best, rng)
+                best, order = self._improve(view, units, order, best, rng, rview, bound)
         except _OutOfTime:
             if best is None:
                 spent = f"time budget of {self.time_limit:g} s exhausted"
@@ -421,6 +581,36 @@ class PrioritizedScheduler:
         for d, drop in enumerate(view.droplets):
             out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, best[d]))
         return out
+
+    def _solve_reversed(
+        self, rview: TimeExpandedView, bound: int, deadline: int, rng: np.random.Generator
+    ) -> tuple[dict[int, list[Cell]] | None, str]:
+        """Route the time-reversed subproblem for a common arrival ``T`` from ``bound`` up:
+        every droplet leaves its source as late as it can (see :func:`_reversed_view`)."""
+        units = _units(rview)
+        order = initial_order(rview, units)
+        step = max(1, bound // 10)
+        lo, hi = bound, deadline
+        found: dict[int, list[Cell]] | None = None
+        t_star = lo
+        why = ""
+        while t_star <= hi:
+            self.stats["reversed"] = self.stats.get("reversed", 0) + 1
+            try:
+                got, order, why = self._search(rview, units, order, t_star, rng, 4)
+            except _OutOfTime:
+                break
+            if got is not None:
+                found = _unreverse(rview, got, t_star)
+                hi = t_star - 1
+                if t_star - step < lo or step == 1:
+                    break
+                t_star -= step - 1  # step back between the last failure and success
+                step = 1
+                continue
+            lo = t_star + 1
+            t_star += step
+        return found, why
 
     def _lower_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
         """The latest of the nets' arrivals each alone on the chip (a bound for A*)."""
@@ -444,21 +634,39 @@ class PrioritizedScheduler:
         order: list[Unit],
         best: dict[int, list[Cell]],
         rng: np.random.Generator,
+        rview: TimeExpandedView | None = None,
+        bound: int | None = None,
     ) -> tuple[dict[int, list[Cell]], list[Unit]]:
-        """Lower the latest arrival while the budget lasts (the post-pass)."""
-        bound = self._lower_bound(view, units)
+        """Lower the latest arrival while the budget lasts (the post-pass).
+
+        Asks for every arrival by ``T - k`` (latest nets first in the order; forwards, then
+        reversed where that applies), ``k`` a quarter of the gap to the lower bound, then
+        single cycles; stops at the first target neither finds, or at the bound."""
+        if bound is None:
+            bound = self._lower_bound(view, units)
         latest = max(len(r) - 1 for r in best.values())
+        step = max(1, (latest - bound) // 4)
+        restarts = max(2, min(len(units), 8))
         while latest > bound:
+            target = max(bound, latest - step)
             late = [u for u in order if max(len(best[d]) - 1 for d in u.droplets) == latest]
             trial = late + [u for u in order if u not in late]
+            self.stats["improve"] = self.stats.get("improve", 0) + 1
             try:
-                got, trial, _ = self._search(
-                    view, units, trial, latest - 1, rng, max(2, len(units))
-                )
+                got, trial, _ = self._search(view, units, trial, target, rng, restarts)
+                if got is None and rview is not None:
+                    runits = _units(rview)
+                    rorder = initial_order(rview, runits)
+                    rgot, _, _ = self._search(rview, runits, rorder, target, rng, 4)
+                    if rgot is not None:
+                        got, trial = _unreverse(rview, rgot, target), order
             except _OutOfTime:
                 break
             if got is None:
-                break
+                if step == 1:
+                    break
+                step = 1
+                continue
             best, order = got, trial
             latest = max(len(r) - 1 for r in best.values())
         return best, order

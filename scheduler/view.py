@@ -195,7 +195,8 @@ class Reservations:
         self.parked: dict[int, bool] = {}
         self.zone = np.zeros((view.horizon + 2, view.width, view.height), dtype=np.int16)
         self._version = 0
-        self._masks: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+        self._masks: dict[int, tuple[int, np.ndarray]] = {}
+        self._parks: dict[int, tuple[int, np.ndarray]] = {}
 
     @property
     def cycles(self) -> int:
@@ -246,12 +247,18 @@ class Reservations:
 
     def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
         w, h = self.view.width, self.view.height
+        self._version += 1
+        if len(route) == 1:
+            # A droplet held at its source (the scheduler's waiting droplets): one slice.
+            x, y = route[0]
+            stop = None if park else 2
+            self.zone[:stop, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
+            return
         idx, sink, first = self._points(route, park, self.cycles)
         self.zone.reshape(-1)[idx] += sign
         if sink is not None:
             x, y = sink
             self.zone[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
-        self._version += 1
 
     def _cover(
         self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None
@@ -327,18 +334,30 @@ class Reservations:
         The same as :meth:`allowed` cell by cell (blockages ignored), computed with numpy and
         cached until the reservations change. Do not modify the returned array.
         """
-        return self._cached(d)[0]
+        return self._cached(d)
 
     def park_masks(self, d: int) -> np.ndarray:
         """``park[t, x, y]``: droplet ``d`` may be at ``(x, y)`` from cycle ``t`` on for good."""
-        return self._cached(d)[1]
+        ok = self._cached(d)
+        hit = self._parks.get(d)
+        if hit is not None and hit[0] == self._version:
+            return hit[1]
+        park = np.logical_and.accumulate(ok[::-1], axis=0)[::-1]
+        self._parks[d] = (self._version, park)
+        return park
 
-    def _cached(self, d: int) -> tuple[np.ndarray, np.ndarray]:
+    def park_column(self, d: int, cell: Cell) -> np.ndarray:
+        """``park[t]``: droplet ``d`` may be at ``cell`` from cycle ``t`` on for good
+        (one column of :meth:`park_masks`, far cheaper)."""
+        col = self._cached(d)[:, cell[0], cell[1]]
+        return np.logical_and.accumulate(col[::-1])[::-1]
+
+    def _cached(self, d: int) -> np.ndarray:
         if d in self.routes:
             raise ValueError(f"droplet {d} is reserved; release it before routing it again")
         hit = self._masks.get(d)
         if hit is not None and hit[0] == self._version:
-            return hit[1], hit[2]
+            return hit[1]
         n = self.cycles
         if self._has_mates(d):
             z = self.zone.astype(np.int32)
@@ -346,9 +365,8 @@ class Reservations:
             ok = z == 0
         else:
             ok = self.zone == 0
-        park = np.logical_and.accumulate(ok[::-1], axis=0)[::-1]
-        self._masks[d] = (self._version, ok, park)
-        return ok, park
+        self._masks[d] = (self._version, ok)
+        return ok
 
     def _exempt_cover(self, d: int, n: int) -> np.ndarray:
         """How many covering zones at each (t, x, y) are exempt for droplet ``d``."""
@@ -381,4 +399,4 @@ class Reservations:
 
     def can_park(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` arrive at ``cell`` at ``t`` and stay there for good?"""
-        return bool(self.park_masks(d)[min(t, self.cycles - 1), cell[0], cell[1]])
+        return bool(self.park_column(d, cell)[min(t, self.cycles - 1)])

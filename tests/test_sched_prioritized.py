@@ -90,6 +90,16 @@ def test_whatever_the_scheduler_produces_the_validator_accepts(problem):
         assert ss.reason and ss.droplets == []
 
 
+@settings(max_examples=60, deadline=None)
+@given(small_problems())
+def test_time_reversed_search_is_accepted_too(problem):
+    # forward_share=0: the forward search gets no time, so the reversed one does the work
+    # (where it applies: 2-pin nets, no waste reservoir).
+    ss, sol = _solve(problem, time_limit=0.25, forward_share=0.0, improve=False)
+    if ss.routed:
+        assert _illegal(problem, sol) == []
+
+
 def test_two_droplets_that_must_cross_one_waits():
     sub = Subproblem(1, (), (Net("a", ((0, 2),), (4, 2)), Net("b", ((2, 0),), (2, 4))))
     p = Problem("cross", 5, 5, (sub,), timing_constraint=20)

@@ -205,7 +205,7 @@ def register(subparsers) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="seconds per subproblem (default: the router's, astar 10, iaca 30, cpsat 10)",
+        help="seconds per subproblem (default: the router's: astar 4.5, iaca 30, cpsat 10)",
     )
     p.add_argument(
         "--param",
