@@ -206,7 +206,13 @@ def astar(
     f0 = nxt[t0 + h0]
     if f0 > deadline:
         return None
-    heap = [(f0 * big + h0) * span + s0]
+    # Among equal (f, h), prefer cells other routed droplets already use: fewer used cells.
+    fresh = bytearray([1]) * ncell
+    for r in res.routes.values():
+        if len(r) > 1:
+            for x, y in r:
+                fresh[x * h + y] = 0
+    heap = [((f0 * big + h0) * 2 + 1) * span + s0]
     while heap:
         s = heappop(heap) % span
         t = s // ncell
@@ -242,7 +248,7 @@ def astar(
                 continue
             seen[ns] = 1
             parent[ns] = s
-            heappush(heap, (nf * big + hv) * span + ns)
+            heappush(heap, ((nf * big + hv) * 2 + fresh[nc]) * span + ns)
     return None
 
 

@@ -343,13 +343,20 @@ class PrioritizedScheduler:
                 if ra is None:
                     continue
                 res.reserve(first, ra)
-                goal = Goal(sink, follow=tuple(ra))
-                rb = self._route_droplet(view, res, second, goal, deadline)
-                if rb is None:
+                # Either meet the mate on its way and ride along, or go to the sink on one's
+                # own and merge there: whichever arrives first, then adds fewer cells.
+                options = []
+                rb = self._route_droplet(view, res, second, Goal(sink, follow=tuple(ra)), deadline)
+                if rb is not None:
+                    options.append(list(rb) + list(ra[len(rb) :]))
+                rb = self._route_droplet(view, res, second, Goal(sink), deadline)
+                if rb is not None:
+                    options.append(list(rb))
+                if not options:
                     res.release(first)
                     continue
-                merge = len(rb) - 1
-                rb = list(rb) + list(ra[merge + 1 :])
+                used = set(ra)
+                rb = min(options, key=lambda r: (max(len(r), len(ra)), len(set(r) - used)))
                 res.reserve(second, rb)
                 out = {first: ra, second: rb}
                 break
