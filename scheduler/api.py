@@ -25,7 +25,15 @@ __all__ = ["ROUTERS", "SCHEDULER_PARAMS", "route", "route_subproblem"]
 ROUTERS = ("iaca", "astar", "cpsat")
 """The router names :func:`route` accepts."""
 
-SCHEDULER_PARAMS = ("improve", "max_rips", "max_restarts", "max_start_stalls")
+SCHEDULER_PARAMS = (
+    "improve",
+    "improve_tries",
+    "max_rips",
+    "max_restarts",
+    "max_start_stalls",
+    "reverse",
+    "forward_share",
+)
 """Keyword arguments that go to :class:`~scheduler.prioritized.PrioritizedScheduler`; the
 other ``router_params`` go to the per-droplet router (or to CP-SAT's ``solve_subproblem``)."""
 

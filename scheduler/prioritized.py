@@ -257,7 +257,8 @@ class PrioritizedScheduler:
 
     * ``time_limit``: seconds for one subproblem, repair and post-pass included (None: 4.5 s);
     * ``seed``: for the random orders of the repair loop (and nothing else);
-    * ``improve``: run the post-pass that lowers the latest arrival;
+    * ``improve``: run the post-pass that lowers the latest arrival; it gives up after
+      ``improve_tries`` failed searches for one cycle less;
     * ``max_rips``: rip-ups per net before the loop restarts with a new order;
     * ``max_restarts``: orders tried before giving up (besides the time limit);
     * ``max_start_stalls``: start stalls tried for a router that is not complete;
@@ -276,7 +277,8 @@ class PrioritizedScheduler:
         max_restarts: int = 10_000,
         max_start_stalls: int = 4,
         reverse: bool = True,
-        forward_share: float = 0.4,
+        forward_share: float = 0.5,
+        improve_tries: int = 3,
     ):
         self.router = router
         self.time_limit = 4.5 if time_limit is None else float(time_limit)
@@ -287,6 +289,7 @@ class PrioritizedScheduler:
         self.max_start_stalls = max_start_stalls
         self.reverse = reverse
         self.forward_share = forward_share
+        self.improve_tries = improve_tries
         self.complete = bool(getattr(router, "complete", False))
         self.stats: dict[str, int] = {}
         self._mode = "start"
@@ -654,6 +657,7 @@ class PrioritizedScheduler:
         latest = max(len(r) - 1 for r in best.values())
         step = max(1, (latest - bound) // 4)
         restarts = max(2, min(len(units), 8))
+        misses = 0
         while latest > bound:
             target = max(bound, latest - step)
             late = [u for u in order if max(len(best[d]) - 1 for d in u.droplets) == latest]
@@ -671,9 +675,14 @@ class PrioritizedScheduler:
                 break
             if got is None:
                 if step == 1:
-                    break
+                    misses += 1
+                    if misses >= self.improve_tries:
+                        break
+                    # Try again from a shuffled order (the rng has moved on).
+                    order = [order[k] for k in rng.permutation(len(order))]
                 step = 1
                 continue
+            misses = 0
             best, order = got, trial
             latest = max(len(r) - 1 for r in best.values())
         return best, order
