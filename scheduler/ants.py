@@ -49,6 +49,7 @@ _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
 
 PHEROMONE_MODES = ("cell", "cell-time")
 DIRECTION_MODES = ("scaled", "paper")
+DISTANCE_MODES = ("free", "parked")
 
 _INF = np.float64(np.inf)
 
@@ -95,6 +96,8 @@ class AntStats:
     iterations: int = 0
     greedy_best: int = 0
     """Calls whose best route is the greedy ant's first one (the colony found no better)."""
+    infeasible: int = 0
+    """Failures the lookahead proved: no sequence of open states reaches the goal in time."""
     improved: int = 0
     """Calls where the stochastic ants improved on the greedy ant's arrival or found one."""
     seconds: float = 0.0
@@ -136,11 +139,14 @@ class AntRouter:
         y: float = 1.0,
         turn_mode: str = "paper",
         direction: str = "scaled",
+        distance: str = "free",
         pheromone: str = "cell",
         stall_heuristic: float = 0.8,
         max_visits: int | None = None,
+        max_wait: int | None = None,
         tau_ratio: float = 20.0,
         greedy_ant: bool = True,
+        lookahead: bool = True,
         patience: int = 3,
         time_budget: float = 1.0,
         seed: int | None = 0,
@@ -162,27 +168,34 @@ class AntRouter:
         if direction not in DIRECTION_MODES:
             raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
         self.direction = direction
+        if distance not in DISTANCE_MODES:
+            raise ValueError(f"distance must be one of {DISTANCE_MODES}, not {distance!r}")
+        self.distance = distance
         self.pheromone = pheromone
         self.stall_heuristic = float(stall_heuristic)
         self.max_visits = None if max_visits is None else int(max_visits)
+        self.max_wait = None if max_wait is None else int(max_wait)
         self.tau_ratio = float(tau_ratio)
         self.greedy_ant = bool(greedy_ant)
+        self.lookahead = bool(lookahead)
         self.patience = int(patience)
         self.time_budget = float(time_budget)
         self.seed = seed
         self.stats = AntStats()
         # gamma[prev_label, k]: turning term of move k after heading prev_label (0 = none).
-        labels = np.arange(9)[:, None]
-        gamma = turning_term(labels, _LABEL[None, :], turn_mode)
-        gamma[:, 0] = 1.0  # a stall keeps the heading
+        # gamma[h, k]: turning term of move k after heading h (the last step's move index,
+        # 0 = none yet); a stall keeps the heading, so it never turns.
+        gamma = turning_term(_LABEL[:, None], _LABEL[None, :], turn_mode)
+        gamma[:, 0] = 1.0
         self._gamma = gamma
         self._dist_cache: dict = {}
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = (
-            "ants iterations alpha beta rho Q x y turn_mode direction pheromone stall_heuristic "
-            "max_visits tau_ratio greedy_ant patience time_budget seed"
+            "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
+            "stall_heuristic "
+            "max_visits max_wait tau_ratio greedy_ant lookahead patience time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
 
@@ -265,17 +278,34 @@ class AntRouter:
         w, h = view.width, view.height
         if goal.reached(res, d, start, t0):
             return [start]
-        bound = int(deadline)
-        if bound <= t0:
+        # The view's horizon caps the search (the suites' nominal bounds of 500-2000 cycles
+        # would only let lost ants walk longer).
+        cap = min(int(deadline), max(view.horizon, t0 + 1))
+        if cap <= t0:
             return None
         smask = view.start_block(d)
         free = ~view.blocked
-        H = self._time_to_go(view, free if smask is None else free | smask, goal, t0, bound)
+        H = self._time_to_go(view, free if smask is None else free | smask, goal, t0, cap)
         lb = t0 + H[0][start]
-        if not np.isfinite(lb) or lb > bound:
+        if not np.isfinite(lb) or lb > cap:
             return None
         lb = int(lb)
-        col = _Colony(self, view, res, d, start, t0, goal, bound, H, smask, free)
+        if not self.lookahead:
+            bound = cap
+            col = _Colony(self, view, res, d, start, t0, goal, bound, H, smask, free)
+        else:
+            # Search a window of cycles first, widening it while the lookahead finds no way
+            # through it: short windows keep the ants (and the sweep) from wandering.
+            bound = min(cap, lb + max(4, (lb - t0) // 2))
+            while True:
+                hb = H if H.shape[0] == 1 else H[: bound - t0 + 1]
+                col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
+                if col.feasible(bound):
+                    break
+                if bound >= cap:
+                    self.stats.infeasible += 1
+                    return None
+                bound = min(cap, t0 + 2 * (bound - t0))
 
         # Cells that do not count against used cells: reserved droplets' cells, pins.
         known = np.zeros((w + 2, h + 2), dtype=bool)
@@ -403,8 +433,19 @@ class _Colony:
         else:
             self.block_open = _pad(allowed & smask[None], False).reshape(n, -1)
             self.inside = _pad(smask, False).reshape(-1)
-        self.H = _pad(H, _INF).reshape(H.shape[0], -1)
+        self.H = self.H_lb = _pad(H, _INF).reshape(H.shape[0], -1)
         self.static_h = H.shape[0] == 1
+        if self.static_h and router.distance == "parked":
+            # Direction term only: distances around the droplets that will sit at their sinks
+            # for good (the reservations' last cycle), which static BFS would walk into.
+            last = masks(d)[-1] if masks is not None else allowed[-1]
+            fp = (free if smask is None else free | smask) & last
+            fp[start] = fp[goal.cell] = True
+            hp = router._distances(view, fp, goal.cell)
+            fin = np.isfinite(hp)
+            far = hp[fin].max(initial=0.0) + 1.0
+            hd = np.where(fin, hp, H[0] + far)
+            self.H = _pad(hd[None], _INF).reshape(1, -1)
         self.sink = self.flat(goal.cell)
         if goal.follow is None:
             sx, sy = goal.cell
@@ -425,8 +466,16 @@ class _Colony:
         if start != goal.cell:
             # A droplet may enter its sink only to stay (the validator's left-sink rule).
             self.open[~self.sink_open, self.sink] = False
+        self._masks = None
         self.col_factor = np.array([router.stall_heuristic**router.beta, 1, 1, 1, 1])
         self.gamma = router._gamma
+        self.W = None
+        if self.static_h:
+            # Heuristic weights eta^beta per (heading, cell, move): one lookup per step.
+            hs = self.H[0]
+            cand = np.arange(self.n_cells)[:, None] + self.off
+            eta = self._eta_beta(hs[:, None], hs[np.clip(cand, 0, self.n_cells - 1)])
+            self.W = eta**router.beta * self.col_factor
 
     def flat(self, cell: Cell) -> int:
         """The flat padded index of ``cell``."""
@@ -436,79 +485,148 @@ class _Colony:
         """The cell of flat padded index ``i``."""
         return (int(i) // self.h2 - 1, int(i) % self.h2 - 1)
 
+    def feasible(self, bound: int) -> bool:
+        """True if some open move from the start leads on to the goal by ``bound``."""
+        open_, block_open = self.masks(bound)
+        cand = self.start + self.off
+        if open_[1][cand].any():
+            return True
+        inside = block_open is not None and bool(self.inside[self.start])
+        return inside and bool(block_open[1][cand].any())
+
+    def masks(self, bound: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """The open states (free cells, start-block cells) an ant may enter, for ``bound``.
+
+        Without lookahead: open and ``t + H <= bound`` (the goal is not out of reach by the
+        distance bound). With lookahead: open and co-reachable, i.e. some sequence of open
+        states leads from it to the goal by ``bound`` (a backward sweep, one dilation per
+        cycle); an ant then never walks into a dead end.
+        """
+        if self._masks is not None and self._masks[0] == bound:
+            return self._masks[1], self._masks[2]
+        t0 = self.t0
+        steps = bound - t0 + 1
+        if self.r.lookahead:
+            open_, block_open = self._coreach(steps)
+        else:
+            when = np.arange(t0, bound + 1)[:, None]
+            H = self.H_lb if self.static_h else self.H_lb[:steps]
+            reach = (H + when) <= bound
+            open_ = self.open[:steps] & reach
+            block_open = None if self.inside is None else self.block_open[:steps] & reach
+        self._masks = (bound, open_, block_open)
+        return open_, block_open
+
+    def _coreach(self, steps: int) -> tuple[np.ndarray, np.ndarray | None]:
+        def dilate(x: np.ndarray) -> np.ndarray:
+            # Cells with a move (stall or step) into x; the padded border is never open.
+            h2 = self.h2
+            out = x.copy()
+            out[:-h2] |= x[h2:]
+            out[h2:] |= x[:-h2]
+            out[:-1] |= x[1:]
+            out[1:] |= x[:-1]
+            return out
+
+        n = self.n_cells
+        co = np.zeros((steps, n), dtype=bool)
+        co_block = None if self.inside is None else np.zeros((steps, n), dtype=bool)
+        nf = np.zeros(n, dtype=bool)  # co-reachable free cells at s + 1
+        nb = nf  # co-reachable start-block cells at s + 1
+        for s in range(steps - 1, -1, -1):
+            here = self.open[s] & dilate(nf)
+            if self.goal_open[s]:
+                g = self.target[s]
+                here[g] = self.open[s, g]
+            co[s] = here
+            if co_block is not None:
+                # Inside its start block a droplet may step to a free or a block cell.
+                nb = co_block[s] = self.block_open[s] & dilate(nf | nb)
+            nf = here
+        return co, co_block
+
+    def _eta_beta(self, hi: np.ndarray, hj: np.ndarray, heading=None) -> np.ndarray:
+        """``eta^beta`` (eq. 6) of the moves ``hj`` from ``hi``, after ``heading`` (one per
+        row) or, if None, for every heading (a leading axis of 5)."""
+        r = self.r
+        fin = np.isfinite(hi) & np.isfinite(hj)
+        hi0 = np.where(fin, hi, 0.0)
+        phi = direction_term(hi0, 1.0, np.where(fin, hj, 0.0))
+        if r.direction == "scaled":
+            phi **= hi0
+        phi = np.where(fin, phi, 0.0)
+        gamma = self.gamma[:, None, :] if heading is None else self.gamma[heading]
+        return (phi if heading is not None else phi[None]) + gamma
+
     def walk(self, bound, tau, rng, greedy):
         """One iteration: the ants walk in lock-step until the first of them arrives.
 
         Ants that would arrive later cannot beat it, so the iteration ends there. Returns
         None if no ant arrived, else ``(ants, paths, moves)``: the indices of the ants that
-        arrived, their flat cells ``paths[step, i]`` and moves ``moves[step, i]``.
+        arrived, their flat cells ``paths[step, i]`` and moves ``moves[step, i]``. An ant
+        with no open move is dead: it is parked on padding cell 0, whose moves are all closed.
         """
         r = self.r
         m = r.ants
         t0 = self.t0
+        n = self.n_cells
         pos = np.full(m, self.start, dtype=np.int64)
         heading = np.zeros(m, dtype=np.int64)
-        active = np.ones(m, dtype=bool)
-        n = self.n_cells
-        maxv = r.max_visits
+        maxv, max_wait = r.max_visits, r.max_wait
         if maxv is not None:
             visits = np.zeros(m * n, dtype=np.int16)
             row = np.arange(m, dtype=np.int64) * n
             visits[row + pos] = 1
-        # Open states from which the goal can still be reached by the bound (one array op
-        # per iteration instead of one test per step).
-        steps = bound - t0 + 1
-        when = np.arange(t0, bound + 1)[:, None]
-        H = self.H if self.static_h else self.H[:steps]
-        reach = (H + when) <= bound
-        open_ = self.open[:steps] & reach
-        block_open = None if self.inside is None else self.block_open[:steps] & reach
+        waited = np.zeros(m, dtype=np.int64)
+        open_, block_open = self.masks(bound)
+        off6 = np.append(self.off, 0)  # k = 5: a dead ant's "move"
+        newhead = np.tile(np.arange(5)[:, None], (1, 6))  # heading after move k
+        newhead[:, 1:5] = np.arange(1, 5)
+        W = self.W
+        cell_tau = tau is not None and tau.ndim == 2
+        rand = rng.random((bound - t0, m))
         hist_pos = [pos]
         hist_k = []
-        off, col_factor, gamma = self.off, self.col_factor, self.gamma
-        beta, alpha = r.beta, r.alpha
-        cell_tau = tau is not None and tau.ndim == 2
-        scaled = r.direction == "scaled"
         done = None
-        for t in range(t0, bound):
-            s = t - t0
-            cand = pos[:, None] + off
+        for s in range(bound - t0):
+            cand = pos[:, None] + self.off
             ok = open_[s + 1][cand]
             if block_open is not None:
                 ok |= block_open[s + 1][cand] & self.inside[pos][:, None]
             if maxv is not None:
                 ok[:, 1:] &= visits[row[:, None] + cand[:, 1:]] < maxv
-            ok &= active[:, None]
-            hj = self.H[0 if self.static_h else s + 1][cand]
-            hi = self.H[0 if self.static_h else s][pos]
-            phi = direction_term(hi[:, None], 1.0, hj)
-            if scaled:
-                phi **= hi[:, None]
-            weight = (phi + gamma[heading]) ** beta * col_factor
+            if max_wait is not None:
+                ok[:, 0] &= waited < max_wait
+            if W is not None:
+                weight = W[heading, pos]
+            else:
+                hj = self.H[s + 1][cand]
+                hi = self.H[s][pos][:, None]
+                weight = self._eta_beta(hi, hj, heading) ** r.beta * self.col_factor
+            weight = weight * ok
             if tau is not None:
                 tr = tau[pos] if cell_tau else tau[min(s, tau.shape[0] - 1), pos]
-                weight *= tr if alpha == 1.0 else tr**alpha
-            weight *= ok
+                weight *= tr if r.alpha == 1.0 else tr**r.alpha
             cum = np.cumsum(weight, axis=1)
             total = cum[:, -1]
-            active &= total > 0
-            if not active.any():
-                break
-            k = np.minimum((cum <= (rng.random(m) * total)[:, None]).sum(axis=1), 4)
-            if greedy and active[0]:
+            k = (cum <= (rand[s] * total)[:, None]).sum(axis=1)
+            if greedy and total[0] > 0:
                 k[0] = int(np.argmax(weight[0]))
-            k *= active
-            pos = pos + off[k]
-            step = k > 0
-            heading = np.where(step, _LABEL[k], heading)
+            alive = total > 0
+            pos = np.where(alive, pos + off6[k], 0)
+            heading = newhead[heading, k]
             if maxv is not None:
-                visits[row + pos] += step
+                visits[row + pos] += k > 0
+            if max_wait is not None:
+                waited = np.where(k == 0, waited + 1, 0)
             hist_pos.append(pos)
             hist_k.append(k)
-            done = active & (pos == self.target[s + 1]) & self.goal_open[s + 1]
+            done = pos == self.target[s + 1]
             if done.any():
                 break
             done = None
+            if not alive.any():
+                break
         if done is None:
             return None
         ants = np.nonzero(done)[0]
