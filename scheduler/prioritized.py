@@ -255,7 +255,9 @@ class _OutOfTime(Exception):
 class PrioritizedScheduler:
     """Routes a subproblem net by net with ``router``, repairing failures (module doc).
 
-    * ``time_limit``: seconds for one subproblem, repair and post-pass included (None: 4.5 s);
+    * ``time_limit``: CPU seconds (of this process) for one subproblem, repair and post-pass
+      included (None: 4.5 s); CPU rather than wall time, so a busy machine does not change
+      the result;
     * ``seed``: for the random orders of the repair loop (and nothing else);
     * ``improve``: run the post-pass that lowers the latest arrival; it gives up after
       ``improve_tries`` failed searches for one cycle less;
@@ -379,7 +381,7 @@ class PrioritizedScheduler:
     # -- the repair loop --------------------------------------------------------------------
 
     def _check_time(self) -> None:
-        if time.perf_counter() > self._t_end:
+        if time.process_time() > self._t_end:
             raise _OutOfTime
 
     def _attempt(
@@ -543,7 +545,7 @@ class PrioritizedScheduler:
         self, problem: Problem, sub: Subproblem, deadline: int | None = None
     ) -> SubproblemSolution:
         """Route every net of ``sub``; ``deadline`` defaults to the view's horizon."""
-        t_start = time.perf_counter()
+        t_start = time.process_time()
         cpu0 = time.process_time()
         self._t_end = t_start + self.time_limit
         self.stats = {}
