@@ -90,13 +90,14 @@ def cpsat_optima(names, cache: str, limit: float) -> dict:
     return data
 
 
-def run(problem, router, seed: int) -> tuple[Solution, float]:
+def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solution, float]:
     """Route every subproblem of ``problem`` as ``scheduler.route`` does; (solution, wall s)."""
     name = "astar" if isinstance(router, AStarRouter) else "iaca"
+    limit = DEFAULT_TIME_LIMIT[name] if limit is None else limit
     subs = []
     t = time.perf_counter()
     for sub in problem.subproblems:
-        sched = PrioritizedScheduler(router, time_limit=DEFAULT_TIME_LIMIT[name], seed=seed)
+        sched = PrioritizedScheduler(router, time_limit=limit, seed=seed)
         subs.append(sched.solve(problem, sub, problem.deadline(sub)))
     return Solution(problem.name, subs, router=name, seed=seed), time.perf_counter() - t
 
@@ -113,6 +114,8 @@ def main() -> None:
     ap.add_argument("--modes", nargs="*", default=["cell", "cell-time"])
     ap.add_argument("--suite", nargs="*", default=[], help="suite files/names to time")
     ap.add_argument("--param", nargs="*", default=[], help="AntRouter overrides k=v")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="scheduler seconds per subproblem (default: scheduler.api's)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     overrides = {}
@@ -140,7 +143,7 @@ def main() -> None:
                 else:
                     ants = AntRouter(**{"pheromone": mode, "seed": seed, **overrides})
                     router = _Compare(ants) if args.per_droplet else ants
-                sol, wall = run(p, router, seed)
+                sol, wall = run(p, router, seed, args.time_limit)
                 bad = validate(p, sol)
                 routed = sum(s.routed for s in sol.subproblems)
                 eq = n_opt = 0
@@ -170,7 +173,7 @@ def main() -> None:
         p = load_problem(spec)
         for label, mode in [("astar", None)] + [(f"iaca-{m}", m) for m in args.modes]:
             router = AStarRouter() if mode is None else AntRouter(pheromone=mode, **overrides)
-            sol, wall = run(p, router, 0)
+            sol, wall = run(p, router, 0, args.time_limit)
             bad = validate(p, sol)
             s = sol.subproblems[0]
             print(f"| {spec} | {label} | 0 | {int(s.routed)}/1{' INVALID' if bad else ''} | | "

@@ -129,7 +129,7 @@ class AntRouter:
 
     def __init__(
         self,
-        ants: int = 24,
+        ants: int = 32,
         iterations: int = 12,
         alpha: float = 1.0,
         beta: float = 6.0,
@@ -137,11 +137,11 @@ class AntRouter:
         Q: float = 10.0,
         x: float = 1.0,
         y: float = 1.0,
-        turn_mode: str = "paper",
+        turn_mode: str = "circular",
         direction: str = "scaled",
         distance: str = "free",
         pheromone: str = "cell",
-        stall_heuristic: float = 0.8,
+        stall_heuristic: float = 0.6,
         max_visits: int | None = None,
         max_wait: int | None = None,
         tau_ratio: float = 20.0,

@@ -1,0 +1,119 @@
+"""Per-droplet quality of the IACA router against space-time A*, on recorded routing states.
+
+The prioritised scheduler is run with A* on the given benchmarks; every per-droplet call it
+makes (the reservations at that moment, the droplet, its goal and deadline) is recorded
+together with A*'s route, the earliest arrival. Then each AntRouter configuration routes the
+same calls, and we count: same arrival as A*, later (and by how many cycles in all), no
+route where A* found one, and the used-cell difference on equal arrivals (new cells that no
+reserved route or pin uses; negative = fewer than A*), with the ants' time.
+
+Run: ``.venv/bin/python benchmarks/ants_droplets.py --bench in-vitro_1 protein_1 \
+--config "{}" "{'pheromone': 'cell-time'}"``
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import os
+import platform
+import time
+import warnings
+
+from dmfb.io import load_problem
+from scheduler.ants import AntRouter
+from scheduler.astar import AStarRouter
+from scheduler.prioritized import PrioritizedScheduler
+from scheduler.view import Reservations
+
+
+def record(names, limit: int, time_limit: float) -> list:
+    """Run the A* scheduler on ``names``; returns up to ``limit`` calls per benchmark."""
+    states = []
+
+    class Recorder:
+        complete = True
+
+        def __init__(self):
+            self.astar = AStarRouter()
+            self.out = []
+
+        def __call__(self, view, res, d, start, t0, goal, deadline):
+            q = self.astar(view, res, d, start, t0, goal, deadline)
+            if len(self.out) < limit:
+                held = {j: (list(r), res.parked[j]) for j, r in res.routes.items()}
+                self.out.append((view, held, d, start, t0, goal, deadline, q))
+            return q
+
+    for name in names:
+        p = load_problem(name)
+        rec = Recorder()
+        for sub in p.subproblems:
+            PrioritizedScheduler(rec, time_limit=time_limit).solve(p, sub, p.deadline(sub))
+        states += rec.out
+    return states
+
+
+def _known(view, res) -> set:
+    known = {c for r in res.routes.values() for c in r}
+    for dr in view.droplets:
+        known |= {dr.source, dr.sink}
+    return known
+
+
+def evaluate(states, params: dict) -> dict:
+    """Route every recorded call with ``AntRouter(**params)``; the counts against A*."""
+    router = AntRouter(**params)
+    out = dict(calls=0, same=0, later=0, extra=0, missed=0, cells=0)
+    seconds = 0.0
+    for view, held, d, start, t0, goal, deadline, q in states:
+        res = Reservations(view)
+        for j, (r, park) in held.items():
+            res.reserve(j, r, park)
+        t = time.perf_counter()
+        p = router(view, res, d, start, t0, goal, deadline)
+        seconds += time.perf_counter() - t
+        if q is None:
+            continue
+        out["calls"] += 1
+        if p is None:
+            out["missed"] += 1
+        elif len(p) == len(q):
+            out["same"] += 1
+            known = _known(view, res)
+            out["cells"] += len(set(p) - known) - len(set(q) - known)
+        else:
+            out["later"] += 1
+            out["extra"] += len(p) - len(q)
+    out["seconds"] = round(seconds, 2)
+    out["iterations"] = router.stats.iterations
+    return out
+
+
+def main() -> None:
+    """Record the states, then print one markdown row per configuration."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bench", nargs="*", default=["in-vitro_1", "in-vitro_2", "protein_1",
+                                                    "protein_2"])
+    ap.add_argument("--limit", type=int, default=400, help="calls recorded per benchmark")
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--config", nargs="*", default=["{}"], help="AntRouter kwargs (dicts)")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    states = record(args.bench, args.limit, args.time_limit)
+    print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} cpus; "
+          f"benchmarks {args.bench}; {len(states)} recorded calls")
+    print()
+    print("| AntRouter params | A* routed | same arrival | later (+cycles) | none | "
+          "cells vs A* | ants s | iterations |")
+    print("|---|---|---|---|---|---|---|---|")
+    for cfg in args.config:
+        params = ast.literal_eval(cfg)
+        r = evaluate(states, params)
+        print(f"| `{params}` | {r['calls']} | {r['same']} | {r['later']} (+{r['extra']}) | "
+              f"{r['missed']} | {r['cells']:+d} | {r['seconds']} | {r['iterations']} |",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
