@@ -245,19 +245,47 @@ def build_model(
         # latest arrival T = horizon - sum(arrived[t] for t < horizon)
         model.maximize(sum(m.arrived))
     if cells_objective:
-        pins = {c for net in view.sub.nets for c in (*net.sources, net.sink)}
-        for d in range(len(drops)):
-            for layer in m.x[d]:
-                for c, v in layer.items():
-                    if c in pins:
-                        continue
+        _add_cells_objective(m, dists)
+    m.stats = {"x": n_x, "windows": n_win, "cells": w * h}
+    return m
+
+
+def _add_cells_objective(m: _Model, dists: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    """Minimise the used cells (sources and sinks of the subproblem's nets not counted).
+
+    ``visit[d, c]``: droplet d occupies c at some cycle; ``used[c]``: some droplet does. A
+    route must cross every BFS distance level between its source and its sink, so each level
+    holds a visited cell: these cuts give the LP relaxation a usable lower bound.
+    """
+    model, view = m.model, m.view
+    pins = {c for net in view.sub.nets for c in (*net.sources, net.sink)}
+    for d, drop in enumerate(view.droplets):
+        visit: dict[Cell, cp_model.IntVar] = {}
+        for layer in m.x[d]:
+            for c, v in layer.items():
+                if c in pins:
+                    continue
+                vis = visit.get(c)
+                if vis is None:
+                    vis = visit[c] = model.new_bool_var(f"visit{d}_{c[0]}_{c[1]}")
                     u = m.used.get(c)
                     if u is None:
                         u = m.used[c] = model.new_bool_var(f"used{c[0]}_{c[1]}")
-                    model.add_implication(v, u)
-        model.minimize(sum(m.used.values()))
-    m.stats = {"x": n_x, "windows": n_win, "cells": w * h}
-    return m
+                    model.add_implication(vis, u)
+                model.add_implication(v, vis)
+        fwd, bwd = dists[d]
+        total = int(fwd[drop.sink])
+        for dist in (fwd, bwd):
+            levels: dict[int, list] = {}
+            for c in set(visit) | {c for layer in m.x[d] for c in layer if c in pins}:
+                k = int(dist[c])
+                if 0 < k < total:
+                    levels.setdefault(k, []).append(c)
+            for cells in levels.values():
+                if any(c in pins for c in cells):
+                    continue  # a pin may serve as the crossing, free of charge
+                model.add(sum(visit[c] for c in cells) >= 1)
+    model.minimize(sum(m.used.values()))
 
 
 def _or_lit(model: cp_model.CpModel, lits: list, name: str):
@@ -398,18 +426,25 @@ def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
 
 
 SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
-"""CP-SAT parameters set on every solve. Measured (benchmarks/cpsat_optimum.py): the presolve's
-probing costs seconds on these small, tightly pruned models and finds little; the LP
-relaxation does not help a pure feasibility model either."""
+"""CP-SAT parameters of the feasibility solves (per latest arrival T). Measured
+(``benchmarks/cpsat_optimum.py``): the presolve's probing costs seconds on these small, tightly
+pruned models and finds little, and an LP relaxation does not help a pure feasibility model."""
+
+CELLS_PARAMETERS: dict[str, object] = {"cp_model_presolve": True, "linearization_level": 2}
+"""CP-SAT parameters of the used-cells minimisation: here the LP (with the level cuts of
+:func:`_add_cells_objective`) gives the lower bound; the full-problem worker is ``max_lp``
+(the ``default_lp`` worker of a 2-worker portfolio would not linearise the implications)."""
 
 
-def _solver(time_limit: float, workers: int, seed: int) -> cp_model.CpSolver:
+def _solver(time_limit: float, workers: int, seed: int, cells: bool = False) -> cp_model.CpSolver:
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(time_limit, 0.01)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
-    for key, value in SOLVER_PARAMETERS.items():
+    for key, value in (CELLS_PARAMETERS if cells else SOLVER_PARAMETERS).items():
         setattr(solver.parameters, key, value)
+    if cells and workers > 1:
+        solver.parameters.subsolvers.append("max_lp")
     return solver
 
 
@@ -432,7 +467,7 @@ def _solve_feasible(view, horizon, deadline_at, workers, seed, hint, cells=False
     if m.empty:
         return _Outcome("infeasible", None, None, log=[m.empty])
     _hint(m, hint)
-    solver = _solver(deadline_at - time.perf_counter(), workers, seed)
+    solver = _solver(deadline_at - time.perf_counter(), workers, seed, cells)
     st = STATUS_NAMES[solver.solve(m.model)]
     out = _Outcome(st, _extract(m, solver) if st in ("optimal", "feasible") else None, None)
     if cells and out.routes is not None:
