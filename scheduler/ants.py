@@ -7,19 +7,25 @@ stall, and a state is open iff the :class:`~scheduler.view.Reservations` allow i
 cell is passable. All ants of an iteration step in lock-step (every ant is at the same
 cycle), so one numpy operation moves the whole colony one cycle.
 
-* Heuristic, eq. (6): ``eta = phi + gamma``. ``phi = d_ig / (d_ij + d_jg)`` with ``d_ij = 1``
-  (one cycle, for a step and for a stall alike) and ``d`` the *time-to-go*: the BFS distance
-  around blockages to the sink (reservations ignored), or, when the goal follows a net-mate's
-  route, the earliest cycle at which the mate's route can be met. ``gamma`` is the turning
-  term of eq. (7) on the 4-connected labels N=1, E=3, S=5, W=7.
-* The stall keeps the heading (``gamma = 1``), costs one cycle like a step, and its
-  heuristic is scaled by ``stall_heuristic`` (< 1) so an ant stalls mainly when the steps
-  towards the goal are closed.
-* No tabu list is needed (``t`` grows, so states never repeat), but an ant may enter a cell
-  at most ``max_visits`` times (stalls do not count), and never a state from which the goal
-  cannot be reached by the current bound (the deadline, then the best arrival found).
-* Deposit ``Q / (x L + y T)`` (eqs. 8-9) with ``L`` the cycles used and ``T`` the turns; the
-  trails evaporate by ``rho`` and are clamped to MMAS limits (eq. 10).
+* Heuristic, eq. (6): ``eta = phi + gamma`` on the five moves. ``phi = d_ig / (d_ij + d_jg)``
+  with ``d_ij = 1`` (one cycle, for a step and a stall alike) and ``d`` the *time-to-go*: the
+  BFS distance around blockages to the sink (reservations ignored), or, when the goal is a
+  net-mate's route, the earliest cycle at which that route can be met. By default ``phi`` is
+  raised to the power ``d_ig`` (``direction="scaled"``): eq. (7)'s ratio tends to 1 far from
+  the goal, where it would no longer tell a step towards the goal from one away from it.
+  ``gamma`` is the turning term on the 4-connected labels N=1, E=3, S=5, W=7.
+* The stall keeps the heading (``gamma = 1``) and costs one cycle like a step; its ``eta`` is
+  scaled by ``stall_heuristic`` (< 1) so an ant stalls mainly when the way on is closed.
+* No tabu list is needed (``t`` grows, so states never repeat). Lookahead: an ant only enters
+  states from which the goal is still reachable by the bound (a backward sweep over the open
+  states, one numpy dilation per cycle), so it never walks into a dead end and a None is a
+  proof that no route exists by the deadline. The bound starts as a window above the lower
+  bound ``t0 + d(start)``, widened while the sweep finds no way through, and then shrinks
+  to the best arrival found. The sweep never chooses a move; the ants do.
+* One iteration ends when its first ants arrive (later ones cannot beat them); the best of
+  those by (arrival, cells no other route uses, turns) is kept. Deposit ``Q / (x L + y T)``
+  (eqs. 8-9), ``L`` the cycles used and ``T`` the turns; evaporation ``rho``; MMAS clamp
+  (eq. 10) with ``tau_max = Q / (rho S_best)``.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal
@@ -107,24 +113,33 @@ class AntStats:
 class AntRouter:
     """IACA on the time-expanded graph of one droplet; implements ``DropletRouter``.
 
-    Parameters (defaults in brackets):
+    Parameters (defaults in brackets; ``docs/ants.md`` has the measurements behind them):
 
-    * ``ants`` [12], ``iterations`` [12]: colony size and the most iterations per call.
+    * ``ants`` [32], ``iterations`` [12]: colony size and the most iterations per call.
     * ``alpha`` [1], ``beta`` [6], ``rho`` [0.1], ``Q`` [10], ``x`` [1], ``y`` [1]: the paper's
       pheromone/heuristic exponents, evaporation, deposit strength and eq. (9) weights.
-    * ``turn_mode`` ['paper']: eq. (7) as printed, or 'circular' (by turning angle).
+    * ``turn_mode`` ['circular']: eq. (7) by turning angle; 'paper' is the formula as printed
+      (which scores a left turn from north, labels 1 -> 7, as 1/4 but a right turn as 3/4).
+    * ``direction`` ['scaled']: ``phi ** d_ig``; 'paper': eq. (7)'s ratio as printed.
+    * ``distance`` ['free']: BFS around blockages; 'parked': also around the droplets that
+      stay at their sinks for good (direction term only).
     * ``pheromone`` ['cell']: trails per (cell, move) shared by all cycles, or 'cell-time':
       per (cycle, cell, move), i.e. on the edges of the time-expanded graph.
-    * ``stall_heuristic`` [0.5]: factor on a stall's ``eta``; ``max_visits`` [2]: how often
-      an ant may step into one cell; ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
+    * ``stall_heuristic`` [0.6]: factor on a stall's ``eta``. ``reuse`` [1.25]: factor on the
+      ``eta`` of a step onto a cell another route (or a pin) already uses, for fewer cells.
+    * ``max_visits`` [None], ``max_wait`` [None]: optional caps on entries into one cell and
+      on consecutive stalls (off: the lookahead and the bound already stop wandering).
+    * ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
     * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
-      cycle instead of sampling it (the pseudo-random rule of ACS with q0 = 1); it gives the
-      colony a first bound. ``patience`` [3]: stop after this many iterations without a
-      better route. ``time_budget`` [1.0]: seconds per call. ``seed`` [0].
+      cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
+    * ``lookahead`` [True]: walk only on co-reachable states (module doc).
+    * ``patience`` [3]: stop after this many iterations without a better route;
+      ``time_budget`` [1.0]: seconds per call; ``seed`` [0] (None: not reproducible).
 
     The colony stops early when its best arrival equals the lower bound ``t0 + d(start)``.
     There is no exact fallback: if no ant reaches the goal the router returns None and the
-    scheduler's repair loop takes over (``stats.failures`` counts these).
+    scheduler's repair loop takes over (``stats.failures`` counts these, ``stats.infeasible``
+    those the lookahead proved).
     """
 
     def __init__(
@@ -142,6 +157,7 @@ class AntRouter:
         distance: str = "free",
         pheromone: str = "cell",
         stall_heuristic: float = 0.6,
+        reuse: float = 1.25,
         max_visits: int | None = None,
         max_wait: int | None = None,
         tau_ratio: float = 20.0,
@@ -173,6 +189,7 @@ class AntRouter:
         self.distance = distance
         self.pheromone = pheromone
         self.stall_heuristic = float(stall_heuristic)
+        self.reuse = float(reuse)
         self.max_visits = None if max_visits is None else int(max_visits)
         self.max_wait = None if max_wait is None else int(max_wait)
         self.tau_ratio = float(tau_ratio)
@@ -190,11 +207,18 @@ class AntRouter:
         self._gamma = gamma
         self._dist_cache: dict = {}
 
+    @property
+    def complete(self) -> bool:
+        """True with the lookahead on and no visit or wait limit: the ants then always find a
+        route when one exists by the deadline (not necessarily the earliest), so the
+        scheduler need not retry with start stalls."""
+        return self.lookahead and self.max_visits is None and self.max_wait is None
+
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = (
             "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
-            "stall_heuristic "
+            "stall_heuristic reuse "
             "max_visits max_wait tau_ratio greedy_ant lookahead patience time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
@@ -316,6 +340,12 @@ class AntRouter:
             known[dr.source[0] + 1, dr.source[1] + 1] = True
             known[dr.sink[0] + 1, dr.sink[1] + 1] = True
         known = known.reshape(-1)
+        if self.reuse != 1.0 and col.W is not None:
+            # Steps onto cells already used cost no new cell: their eta is scaled by reuse.
+            cand = np.clip(np.arange(col.n_cells)[:, None] + col.off, 0, col.n_cells - 1)
+            bonus = np.where(known[cand], self.reuse**self.beta, 1.0)
+            bonus[:, 0] = 1.0
+            col.W = col.W * bonus
 
         rng = self._rng(view, res, d, start, t0)
         tau = None  # uniform until the first deposit

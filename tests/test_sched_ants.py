@@ -186,3 +186,37 @@ def test_parameters():
         AntRouter(pheromone="edge")
     with pytest.raises(ValueError):
         AntRouter(turn_mode="diagonal")
+
+
+@settings(max_examples=15, deadline=None)
+@given(chips(), st.integers(0, 5))
+def test_lookahead_fails_exactly_when_astar_does(problem, tight):
+    """With the lookahead the ants return None only if no route exists (A* finds none)."""
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    ants, exact = AntRouter(seed=0), AStarRouter()
+    for d, drop in enumerate(view.droplets):
+        deadline = abs(drop.source[0] - drop.sink[0]) + abs(drop.source[1] - drop.sink[1])
+        deadline += tight
+        p = ants(view, res, d, drop.source, 0, Goal(drop.sink), deadline)
+        q = exact(view, res, d, drop.source, 0, Goal(drop.sink), deadline)
+        assert (p is None) == (q is None)
+        if p is None:
+            return
+        assert len(p) >= len(q)  # A* is the earliest arrival
+        res.reserve(d, p)
+
+
+def test_droplet_leaves_the_module_it_starts_in():
+    sub = Subproblem(1, (Rect(0, 0, 2, 2),), (Net("out", ((1, 1),), (5, 4)),))
+    p = Problem("mod", 7, 6, (sub,), 20)
+    out = PrioritizedScheduler(AntRouter(), time_limit=2).solve(p, sub, 20)
+    assert out.routed and out.latest_arrival == 7
+    assert validate(p, Solution("mod", [out])) == []
+
+
+def test_complete_only_with_lookahead_and_no_limits():
+    assert AntRouter().complete
+    assert not AntRouter(lookahead=False).complete
+    assert not AntRouter(max_wait=3).complete
