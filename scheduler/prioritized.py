@@ -97,6 +97,12 @@ def initial_order(view: TimeExpandedView, units: list[Unit]) -> list[Unit]:
 
 def routes_conflict(view: TimeExpandedView, i: int, ri: list[Cell], j: int, rj: list[Cell]) -> bool:
     """True if droplets ``i`` and ``j`` on routes ``ri``, ``rj`` (parked after) break a rule."""
+    xi, yi = [c[0] for c in ri], [c[1] for c in ri]
+    xj, yj = [c[0] for c in rj], [c[1] for c in rj]
+    if min(xi) > max(xj) + 1 or min(xj) > max(xi) + 1:
+        return False  # the routes never come near each other
+    if min(yi) > max(yj) + 1 or min(yj) > max(yi) + 1:
+        return False
     n = max(len(ri), len(rj)) + 1
     a = np.asarray(ri)[np.minimum(np.arange(n), len(ri) - 1)]
     b = np.asarray(rj)[np.minimum(np.arange(n), len(rj) - 1)]
@@ -133,17 +139,14 @@ def _impossible(view: TimeExpandedView) -> str:
 def _soft_route(
     view: TimeExpandedView,
     hard: Reservations,
-    others: list[list[Cell]],
+    soft_zone: np.ndarray,
     d: int,
     deadline: int,
     penalty: int = 8,
 ) -> list[Cell] | None:
-    """Droplet ``d``'s route that honours ``hard`` and crosses the zones of the ``others``
-    routes as little as possible (each cycle spent in one costs ``penalty`` extra cycles):
-    Dijkstra over (cell, cycle)."""
-    soft = Reservations(view)
-    for k, r in enumerate(others):
-        soft.reserve(len(view.droplets) + k, r)
+    """Droplet ``d``'s route that honours ``hard`` and crosses the zones counted in
+    ``soft_zone`` (a :attr:`Reservations.zone`) as little as possible: each cycle in one costs
+    ``penalty`` extra cycles. A* over (cell, cycle)."""
     w, h = view.width, view.height
     ncell = w * h
     cycles = deadline + 1
@@ -154,14 +157,14 @@ def _soft_route(
         return np.concatenate([a, np.repeat(a[-1:], cycles - a.shape[0], axis=0)])
 
     ok = (slices(hard.allowed_masks(d)) & view.passable_mask(d)[None]).reshape(-1).tolist()
-    zone = slices(soft.zone).astype(np.int64)
+    zone = slices(soft_zone).astype(np.int64)
     cost = (zone.reshape(cycles, -1) * penalty).reshape(-1).tolist()
     sx, sy = view.droplets[d].sink
     sink = sx * h + sy
     col = hard.park_column(d, (sx, sy))
     park_ok = slices(col[:, None])[:, 0].tolist()
     tail = zone[:, sx, sy]
-    forever = int(soft.zone[-1, sx, sy]) * penalty * 100
+    forever = int(soft_zone[-1, sx, sy]) * penalty * 100
     park_cost = (np.cumsum(tail[::-1])[::-1] * penalty + forever).tolist()
     sb = view.start_block(d)
     inblock = sb.reshape(-1).tolist() if sb is not None else None
@@ -279,7 +282,7 @@ class PrioritizedScheduler:
         max_restarts: int = 10_000,
         max_start_stalls: int = 4,
         reverse: bool = True,
-        forward_share: float = 0.5,
+        forward_share: float = 0.4,
         improve_tries: int = 3,
     ):
         self.router = router
@@ -413,19 +416,26 @@ class PrioritizedScheduler:
                 continue
             if mode == "wait":
                 # First let the waiting droplets in the way go before u, keeping the routed.
-                self._mode = "start"
-                part = Reservations(view)
-                # The nets u was moved ahead of keep waiting at their sources.
+                # The nets u was moved ahead of keep waiting at their sources; the other
+                # waiting droplets are held at cycle 0 only (in place in res, undone below).
                 stay = {d for v in units if v.net in after.get(u.net, ()) for d in v.droplets}
-                for d in range(len(view.droplets)):
-                    if d in routes:
-                        part.reserve(d, routes[d])
-                    elif d in stay:
-                        part.reserve(d, [view.droplets[d].source])
-                    elif d not in u.droplets:
-                        part.hold(d, view.droplets[d].source)
-                way = self._route_unit(view, part, u, deadline)
+                loose = [
+                    d
+                    for d in range(len(view.droplets))
+                    if d not in routes and d not in stay and d not in u.droplets
+                ]
+                for d in loose:
+                    res.release(d)
+                    res.hold(d, view.droplets[d].source)
+                self._mode = "start"
+                way = self._route_unit(view, res, u, deadline)
                 self._mode = mode
+                for d in u.droplets:
+                    res.release(d)
+                    self._hold(res, view, d)
+                for d in loose:
+                    res.release(d)
+                    self._hold(res, view, d)
                 if way is not None and rips.get(u.net, 0) < self.max_rips:
                     waiting = self._in_way(view, u, way, pending)
                     if waiting:
@@ -448,9 +458,11 @@ class PrioritizedScheduler:
                 # rip-up disturbs little.
                 d = u.droplets[0]
                 alone.release(d)
+                res.release(d)
                 # Detours beyond twice the direct arrival are not worth the search.
                 cap = min(deadline, 2 * len(ideal[d]) + 10)
-                soft = _soft_route(view, alone, [routes[j] for j in routes], d, cap)
+                soft = _soft_route(view, alone, res.zone, d, cap)
+                self._hold(res, view, d)
                 alone.reserve(d, ideal[d])
                 if soft is not None:
                     ideal = {d: soft}
@@ -508,15 +520,20 @@ class PrioritizedScheduler:
         deadline: int,
         rng: np.random.Generator,
         max_restarts: int,
+        state: dict | None = None,
     ) -> tuple[dict[int, list[Cell]] | None, list[Unit], str]:
         """Restart :meth:`_attempt` with new orders until one routes every net.
 
         Each order is tried with waiting droplets held at cycle 0 only, then held parked at
-        their sources until routed (which settles droplets queued in a corridor)."""
-        tried: set[tuple[int, ...]] = set()
-        fails: dict[int, int] = {}
+        their sources until routed (which settles droplets queued in a corridor). A ``state``
+        dict lets a search cut off by the budget resume where it stopped."""
+        state = {} if state is None else state
+        tried: set[tuple[int, ...]] = state.setdefault("tried", set())
+        fails: dict[int, int] = state.setdefault("fails", {})
+        order = state.get("order", order)
         reason = ""
         for _ in range(max(1, max_restarts // 2)):
+            state["order"] = order
             tried.add(tuple(u.net for u in order))
             failed = None
             for mode in ("start", "wait"):
@@ -566,8 +583,11 @@ class PrioritizedScheduler:
         if rview is not None:
             # Leave time for the reversed search should the forward one fail.
             self._t_end = t_start + self.forward_share * self.time_limit
+        forward: dict = {}
         try:
-            best, order, reason = self._search(view, units, order, deadline, rng, self.max_restarts)
+            best, order, reason = self._search(
+                view, units, order, deadline, rng, self.max_restarts, forward
+            )
         except _OutOfTime:
             best = None
             reason = reason or "forward search out of time"
@@ -575,8 +595,15 @@ class PrioritizedScheduler:
         try:
             bound = self._lower_bound(view, units)
             if best is None and rview is not None:
+                # The reversed search until 80% of the budget, then forwards again.
+                self._t_end = min(t_end, t_start + 0.8 * self.time_limit)
                 best, why = self._solve_reversed(rview, bound, deadline, rng)
+                self._t_end = t_end
                 reason = reason if best is not None or not why else f"{reason}; reversed: {why}"
+                if best is None:
+                    best, order, _ = self._search(
+                        view, units, order, deadline, rng, self.max_restarts, forward
+                    )
             if best is not None and self.improve:
                 best, order = self._improve(view, units, order, best, rng, rview, bound)
         except _OutOfTime:
