@@ -1,10 +1,10 @@
 """Speed of the single-robot planners: IACA with the paper's settings and the exact references.
 
-Prints, for the bundled 20x20, 30x30 and 50x50 maps, the wall time of IACA (50 ants, 200
+Prints, for the bundled 20x20, 30x30 and 50x50 maps, the wall and CPU time of IACA (50 ants, 200
 iterations; seeds 0-2) and of the three exact searches (best of 5), then a cProfile summary of
 one IACA run on 50x50 (where the time goes). Target: IACA <= 1.5 s on 50x50 on a 2-core
-machine; the exact references in milliseconds. Timings depend on the machine's load, which is
-printed alongside.
+machine; the exact references in milliseconds. Wall times depend on the machine's load, which
+is printed alongside; the process CPU time is less sensitive to it.
 
 Usage: ``python benchmarks/aco_speed.py [--seeds 3] [--no-profile]``.
 """
@@ -40,14 +40,16 @@ def main(argv: list[str] | None = None) -> int:
         s, g = default_endpoints(grid)
         exact = {f.__name__: min(f(grid, s, g).elapsed_s for _ in range(5)) * 1e3
                  for f in (shortest_path, fewest_turns_shortest, min_score_path)}
-        times, steps = [], []
+        times, cpu = [], []
         for seed in range(args.seeds):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             r = IACA().plan(grid, seed=seed)
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
         steps = IACA().step_limit(grid)
-        print(f"{size} {name}: IACA {statistics.mean(times):.2f} s per run "
-              f"(min {min(times):.2f}, seeds 0-{args.seeds - 1}, step budget {steps}; "
+        print(f"{size} {name}: IACA {statistics.mean(times):.2f} s wall per run "
+              f"(min {min(times):.2f}; CPU time {statistics.mean(cpu):.2f} s), "
+              f"seeds 0-{args.seeds - 1}, step budget {steps}; "
               f"last L {r.length:.2f} T {r.turns}); exact ms: "
               + ", ".join(f"{k} {v:.1f}" for k, v in exact.items()))
     if not args.no_profile:

@@ -13,7 +13,9 @@ cutting), and writes to ``benchmarks/results/``:
   curves of AS, ACS and IACA (seed 0), like the paper's Figures 4-6.
 
 Each baseline runs twice: with the paper's ``eta = 1/d_ij`` ("distance") and with the
-goal-distance heuristic of published codes ("goal"); the row names say which.
+goal-distance heuristic of published codes ("goal"); the row names say which. IACA runs as the
+paper defines it (every arrived ant deposits, eq. (5)) and, as a second row, with only the
+iteration-best ant depositing (the MMAS habit; see ``aco.iaca``).
 
 Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
 """
@@ -58,6 +60,7 @@ def algorithms(n_iterations: int):
         ("ACS (eta=1/d_ij)", "ACS", AntColonySystem(heuristic="distance", **common)),
         ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
         ("IACA (paper)", "IACA", IACA(**common)),
+        ("IACA (deposit=iteration_best)", "IACA", IACA(deposit="iteration_best", **common)),
     ]
 
 
@@ -153,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{statistics.mean(times):.2f} |"
             )
             print(rows[-1], flush=True)
-            if "1/d_ij" in row or row.startswith("IACA"):
+            if "1/d_ij" in row or row == "IACA (paper)":
                 figure_results[paper_row] = results[0]
         rows.append(
             f"| {size} | exact | {sp.length:.2f} | - | - | {ft.turns} | {ms.score:.2f} | "
