@@ -14,10 +14,12 @@ in its files a droplet leaves the chip at its sink, a looser rule than ours (it 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import time
 import warnings
+from pathlib import Path
 
 from dmfb.io import bundled_names, load_problem
 from dmfb.metrics import benchmark_metrics
@@ -47,6 +49,18 @@ PEER_SUITE = {  # best latest arrival of 30 runs / seconds per run
 }  # fmt: skip
 
 
+def cpsat_optima(name: str) -> dict[int, int]:
+    """Proven CP-SAT optima of the latest arrival per subproblem, where
+    ``benchmarks/results/cpsat_optimum.json`` (written by ``cpsat_optimum.py``) has them."""
+    path = Path(__file__).with_name("results") / "cpsat_optimum.json"
+    if not path.exists():
+        return {}
+    run = json.loads(path.read_text()).get("runs", {}).get(name)
+    if not run:
+        return {}
+    return {s["index"]: s["T"] for s in run["subproblems"] if s.get("T_proven")}
+
+
 def run_one(name: str, seed: int, time_limit: float | None):
     """Route, validate and measure one benchmark; returns (metrics, violations, wall s)."""
     problem = load_problem(name)
@@ -73,9 +87,10 @@ def main() -> None:
     )
     print(
         "| assay | routed within 20 | sum latest T | max latest T | distinct cells "
-        "| sum cells | CPU s | valid | peer max T / mean T / cells |"
+        "| sum cells | CPU s | valid | at CP-SAT optimum (sum of optima) "
+        "| peer max T / mean T / cells |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in ASSAYS:
         m, bad, _, problem = run_one(name, args.seed, args.time_limit)
         within = sum(
@@ -86,10 +101,17 @@ def main() -> None:
             and s.latest_arrival <= (problem.timing_constraint or 10**9)
         )
         pm = PEER_ASSAYS[name]
+        opt = cpsat_optima(name)
+        ours = {x.index: x.latest_arrival for x in m.per_subproblem if x.routed}
+        at_opt = (
+            f"{sum(1 for k, v in opt.items() if ours.get(k) == v)}/{len(opt)} ({sum(opt.values())})"
+            if opt
+            else "-"
+        )
         print(
             f"| {name} | {within}/{m.subproblems} | {m.latest_arrival_sum} | "
             f"{m.latest_arrival_max} | {m.used_cells_distinct} | {m.used_cells_sum} | "
-            f"{m.cpu_time:.2f} | {'yes' if not bad else f'NO ({len(bad)})'} | "
+            f"{m.cpu_time:.2f} | {'yes' if not bad else f'NO ({len(bad)})'} | {at_opt} | "
             f"{pm[0]} / {pm[1]} / {pm[2]} |"
         )
     if args.quick:
