@@ -100,7 +100,7 @@ def route_subproblem(
         sched_kw = {k: router_params.pop(k) for k in SCHEDULER_PARAMS if k in router_params}
         droplet_router = _droplet_router(router, seed, router_params)
         sched = PrioritizedScheduler(droplet_router, time_limit=limit, seed=seed, **sched_kw)
-        out = sched.solve(problem, sub, problem.deadline(sub))
+        out = sched.solve(problem, sub)
     out.cpu_time = time.process_time() - cpu0
     if not out.routed and not out.reason:
         out.reason = out.status or "not routed"

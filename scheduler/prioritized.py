@@ -561,13 +561,15 @@ class PrioritizedScheduler:
     def solve(
         self, problem: Problem, sub: Subproblem, deadline: int | None = None
     ) -> SubproblemSolution:
-        """Route every net of ``sub``; ``deadline`` defaults to the view's horizon."""
+        """Route every net of ``sub`` by ``deadline``, which defaults to (and is capped at)
+        the view's horizon: the timing constraint, or ``4 * (width + height)`` cycles where
+        that is looser."""
         t_start = time.process_time()
         cpu0 = time.process_time()
         self._t_end = t_start + self.time_limit
         self.stats = {}
         view = TimeExpandedView(problem, sub)
-        deadline = view.horizon if deadline is None else deadline
+        deadline = view.horizon if deadline is None else min(deadline, view.horizon)
         units = _units(view)
         rng = np.random.default_rng(self.seed)
         order = initial_order(view, units)
