@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aco.exact import Unreachable, is_reachable
-from aco.grid import SQRT2, Cell, Environment, environment
+from aco.grid import SQRT2, STEP_COST, Cell, Environment, environment
 from aco.result import PlanResult
 
 TRAP_MODES = ("backtrack", "abandon")
@@ -108,6 +108,7 @@ def walk(
     local_update: tuple[float, float] | None = None,
     trap: str = "backtrack",
     max_steps: int | None = None,
+    bound: float | None = None,
 ) -> Walks:
     """Let ``n_ants`` ants walk from ``env.start`` until each arrives or is abandoned.
 
@@ -121,6 +122,9 @@ def walk(
 
     ``max_steps`` bounds the number of vectorised steps (moves and backtracks) of the
     iteration; ants still walking then are abandoned (``None``: no bound).
+
+    ``bound``: an ant whose path is already longer than ``bound`` is abandoned (it can no
+    longer beat a best-so-far path of length or score ``bound``); ``None``: no bound.
 
     A backtracking ant returns in one step to the deepest cell of its path that still has an
     allowed neighbour: the same outcome as stepping back cell by cell, without the steps.
@@ -156,6 +160,10 @@ def walk(
     d = np.ones(act.size, dtype=np.int64)
     row = act * (n + 1)  # offset of each ant's row in ``vis``
     base = act * maxlen  # offset of each ant's row in ``cells`` / ``moves``
+    plen = np.zeros(act.size)  # length of each walking ant's path so far
+    prefix = np.zeros((n_ants, maxlen))  # path length up to each depth (for backtracking)
+    prefix_flat = prefix.reshape(-1)
+    bound = np.inf if bound is None else float(bound)
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
     limit = max_steps if max_steps is not None else 2 * maxlen + 1
     steps = 0
@@ -182,6 +190,7 @@ def walk(
                 back, sb, jb = si[ok], sa[ok], j[ok]
                 if back.size:
                     d[back] = jb + 1
+                    plen[back] = prefix[sb, jb]
                     pos[back] = cells[sb, jb]
                     ph[back] = pos[back] * 9 + moves[sb, jb] + 1
                     cand[back] = nbr[pos[back]]
@@ -197,8 +206,8 @@ def walk(
                 depth[act[dead]] = d[dead]
                 keep = np.ones(act.size, dtype=bool)
                 keep[dead] = False
-                act, pos, ph, d, row, base = (
-                    act[keep], pos[keep], ph[keep], d[keep], row[keep], base[keep]
+                act, pos, ph, d, row, base, plen = (
+                    act[keep], pos[keep], ph[keep], d[keep], row[keep], base[keep], plen[keep]
                 )
                 cand, w, cum, total = cand[keep], w[keep], cum[keep], total[keep]
                 if not act.size:
@@ -221,16 +230,22 @@ def walk(
         cells_flat[at] = new
         moves_flat[at] = k
         vis[row + new] = True
+        plen += STEP_COST[k]
+        prefix_flat[at] = plen
         d += 1
         pos = new
         ph = new * 9 + k + 1
         done = new == goal
+        if bound < np.inf:
+            done |= plen > bound
         if done.any():
             fin = act[done]
-            arrived[fin] = True
+            arrived[fin] = new[done] == goal
             depth[fin] = d[done]
             go = ~done
-            act, pos, ph, d, row, base = act[go], pos[go], ph[go], d[go], row[go], base[go]
+            act, pos, ph, d, row, base, plen = (
+                act[go], pos[go], ph[go], d[go], row[go], base[go], plen[go]
+            )
     depth[act] = d  # ants out of steps: abandoned, their partial paths kept for inspection
     return Walks(cells, moves, depth, arrived, trapped, steps)
 
@@ -276,6 +291,7 @@ class AntPlanner:
         connectivity: int = 8,
         trap: str = "backtrack",
         max_steps: int | str | None = "auto",
+        prune: bool = False,
     ):
         if int(n_ants) < 1 or int(n_iterations) < 1:
             raise ValueError("n_ants and n_iterations must be positive")
@@ -297,6 +313,7 @@ class AntPlanner:
         if not (max_steps is None or max_steps == "auto" or int(max_steps) >= 1):
             raise ValueError("max_steps must be a positive integer, 'auto' or None")
         self.max_steps = max_steps
+        self.prune = bool(prune)
 
     def step_limit(self, grid: np.ndarray) -> int | None:
         """The walk's step budget: ``"auto"`` is ``2 * (rows + cols)``, ``None`` unbounded.
@@ -312,6 +329,19 @@ class AntPlanner:
         if self.max_steps == "auto":
             return 2 * (grid.shape[0] + grid.shape[1])
         return int(self.max_steps)
+
+    def _bound(self, best) -> float | None:
+        """With ``prune``, the length beyond which an ant can no longer beat the best so far.
+
+        For IACA (least S = x L + y T >= x L) that is ``S_best / x``; for AS and ACS
+        ``L_best``. Such ants are stopped and count as abandoned. The paper is silent; this is
+        the usual bound of ACO codes. Off by default: with IACA's deposit by every ant it
+        starves the pheromone (see docs/aco.md); with ``deposit="iteration_best"`` it roughly
+        halves the time on 50x50.
+        """
+        if not self.prune or best.path is None:
+            return None
+        return best.key / self.x if self.minimise == "score" else best.key
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
@@ -354,7 +384,7 @@ class AntPlanner:
             walks = walk(
                 env, tau, eta, self.n_ants, rng, alpha=self.alpha,
                 heading_dependent=self.heading_dependent, trap=self.trap,
-                max_steps=self.step_limit(env.grid), **options,
+                max_steps=self.step_limit(env.grid), bound=self._bound(best), **options,
             )
             length, turns = walks.lengths_and_turns()
             score = self.x * length + self.y * turns

@@ -28,7 +28,8 @@ Choices where the paper is silent or ambiguous (each is a constructor option):
 * **Dead ends**: ants backtrack (see :mod:`aco.colony`); ``trap="abandon"`` drops them.
 * **Wandering ants**: a walk has a step budget, ``max_steps="auto"`` = 2 (rows + cols);
   ants still walking then are abandoned and counted (``None``: unbounded, see
-  :meth:`aco.colony.AntPlanner.step_limit`).
+  :meth:`aco.colony.AntPlanner.step_limit`). ``prune=True`` also stops ants whose path is
+  already longer than S_best / x (they cannot win; off by default).
 
 >>> import numpy as np
 >>> grid = np.zeros((6, 6), dtype=bool); grid[2:4, 1:5] = True
@@ -55,7 +56,8 @@ class IACA(AntPlanner):
     Parameters: ``n_ants`` m = 50, ``n_iterations`` NC_max = 200, ``alpha`` = 1, ``beta`` = 6,
     ``rho`` = 0.1, ``Q`` = 10, ``x`` = 1, ``y`` = 1 (eq. (9)); and the options documented in
     the module docstring: ``turn_mode``, ``pheromone``, ``tau0``, ``deposit``, ``tau_ratio``,
-    ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``, ``max_steps``.
+    ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``, ``max_steps``,
+    ``prune``.
     """
 
     name = "iaca"
@@ -83,11 +85,12 @@ class IACA(AntPlanner):
         connectivity: int = 8,
         trap: str = "backtrack",
         max_steps: int | str | None = "auto",
+        prune: bool = False,
     ):
         super().__init__(
             n_ants=n_ants, n_iterations=n_iterations, alpha=alpha, beta=beta, rho=rho, Q=Q,
             x=x, y=y, corner_cutting=corner_cutting, connectivity=connectivity, trap=trap,
-            max_steps=max_steps,
+            max_steps=max_steps, prune=prune,
         )
         if turn_mode not in TURN_MODES:
             raise ValueError(f"turn_mode must be one of {TURN_MODES}, not {turn_mode!r}")

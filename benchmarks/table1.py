@@ -15,7 +15,8 @@ cutting), and writes to ``benchmarks/results/``:
 Each baseline runs twice: with the paper's ``eta = 1/d_ij`` ("distance") and with the
 goal-distance heuristic of published codes ("goal"); the row names say which. IACA runs as the
 paper defines it (every arrived ant deposits, eq. (5)) and, as a second row, with only the
-iteration-best ant depositing (the MMAS habit; see ``aco.iaca``).
+iteration-best ant depositing (the MMAS habit; see ``aco.iaca``), and as a third row with,
+in addition, ants stopped once they can no longer beat the best so far (``prune=True``).
 
 Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
 """
@@ -61,6 +62,8 @@ def algorithms(n_iterations: int):
         ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
         ("IACA (paper)", "IACA", IACA(**common)),
         ("IACA (deposit=iteration_best)", "IACA", IACA(deposit="iteration_best", **common)),
+        ("IACA (iteration_best, prune)", "IACA",
+         IACA(deposit="iteration_best", prune=True, **common)),
     ]
 
 
