@@ -55,12 +55,13 @@ def _run_all(names, grid, start, goal, reference, args) -> dict:
     common = dict(
         n_ants=args.ants, n_iterations=args.iterations, alpha=args.alpha, beta=args.beta,
         rho=args.rho, Q=args.Q, x=args.x, y=args.y,
-        max_steps="auto" if args.max_steps is None else (args.max_steps or None), **moves,
+        max_steps="auto" if args.max_steps is None else (args.max_steps or None),
+        prune=args.prune, **moves,
     )
     results = {}
     for name in names:
         if name == "iaca":
-            planner = IACA(turn_mode=args.turn_mode, **common)
+            planner = IACA(turn_mode=args.turn_mode, deposit=args.deposit, **common)
             results[name] = planner.plan(grid, start, goal, seed=args.seed)
         elif name == "as":
             planner = AntSystem(heuristic=args.heuristic, **common)
@@ -179,6 +180,10 @@ def register(subparsers) -> None:
     p.add_argument("--turn-mode", choices=("paper", "circular"), default="paper",
                    help="IACA's turn term: |N_pi - N_ij| as printed, or the circular "
                    "angle difference (default paper)")
+    p.add_argument("--deposit", choices=("all", "iteration_best", "best_so_far"), default="all",
+                   help="IACA: which ants deposit pheromone (default all, as eq. (5))")
+    p.add_argument("--prune", action="store_true",
+                   help="stop ants once they can no longer beat the best path so far")
     p.add_argument("--heuristic", choices=("distance", "goal"), default="distance",
                    help="AS/ACS heuristic: 1/d_ij as in the paper, or 1/d_jg (default "
                    "distance)")
