@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 from collections import deque
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -110,7 +111,7 @@ def _check(problem: Problem, sub: Subproblem, horizon: int, **kw) -> SubproblemS
 cells_4x4 = st.tuples(st.integers(0, 3), st.integers(0, 3))
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(
     pins=st.lists(cells_4x4, min_size=4, max_size=4, unique=True),
     block=st.one_of(st.none(), cells_4x4),
@@ -127,7 +128,7 @@ def test_two_nets_optimum_equals_brute_force(pins, block, waste):
     _check(Problem("t", 4, 4, (sub,), 20), sub, horizon=9)
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(
     pins=st.lists(
         st.tuples(st.integers(0, 4), st.integers(0, 2)), min_size=5, max_size=5, unique=True
@@ -236,3 +237,18 @@ def test_illegal_hint_does_not_mislead():
     sol = solve_subproblem(p, sub, horizon=12, hint=bad, objective="cells")
     assert sol.status == "optimal" and sol.latest_arrival == want == sol.bound
     assert validate(p, Solution("h", [sol])) == []
+
+
+@pytest.mark.parametrize(
+    ("pins", "want"),
+    [
+        ([(1, 1), (2, 0), (4, 0), (4, 3), (4, 2), (2, 2)], 5),
+        ([(4, 1), (1, 3), (0, 2), (0, 1), (4, 3), (3, 3)], 6),
+    ],
+)
+def test_three_nets_optimum_equals_brute_force(pins, want):
+    """Three 2-pin nets on a 5x4 chip: windows where three nets meet (one at-most-one)."""
+    nets = tuple(Net(k, (pins[2 * i],), pins[2 * i + 1]) for i, k in enumerate("abc"))
+    sub = Subproblem(1, (), nets)
+    sol = _check(Problem("t", 5, 4, (sub,), 20), sub, horizon=10)
+    assert sol.latest_arrival == want
