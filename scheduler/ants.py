@@ -106,6 +106,8 @@ class AntStats:
     """Failures the lookahead proved: no sequence of open states reaches the goal in time."""
     improved: int = 0
     """Calls where the stochastic ants improved on the greedy ant's arrival or found one."""
+    cached: int = 0
+    """Calls answered from the memo (the same state asked again)."""
     seconds: float = 0.0
     extra: dict = field(default_factory=dict)
 
@@ -130,7 +132,7 @@ class AntRouter:
     * ``max_visits`` [None], ``max_wait`` [None]: optional caps on entries into one cell and
       on consecutive stalls (off: the lookahead and the bound already stop wandering).
     * ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
-    * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
+    * ``greedy_ant`` [False]: ant 0 of the first iteration takes the best-weighted move each
       cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
     * ``lookahead`` [True]: walk only on co-reachable states (module doc).
     * ``patience`` [3]: stop after this many iterations without a better route;
@@ -161,7 +163,7 @@ class AntRouter:
         max_visits: int | None = None,
         max_wait: int | None = None,
         tau_ratio: float = 20.0,
-        greedy_ant: bool = True,
+        greedy_ant: bool = False,
         lookahead: bool = True,
         patience: int = 3,
         time_budget: float = 1.0,
@@ -206,6 +208,7 @@ class AntRouter:
         gamma[:, 0] = 1.0
         self._gamma = gamma
         self._dist_cache: dict = {}
+        self._memo: dict = {}
 
     @property
     def complete(self) -> bool:
@@ -280,13 +283,30 @@ class AntRouter:
         """Route droplet ``d`` from ``(start, t0)`` to ``goal`` by ``deadline``, or None."""
         began = time.perf_counter()
         self.stats.calls += 1
+        start, t0, deadline = tuple(start), int(t0), int(deadline)
+        # A call is a pure function of its state (the seed comes from it too), and the
+        # scheduler's restarts repeat many states: answer those from a memo.
+        parked = getattr(res, "parked", {})
+        key = (
+            view.problem.name, view.sub.index, view.horizon, view.blocked.tobytes(),
+            d, start, t0, goal, deadline,
+            tuple(sorted((j, tuple(r), parked.get(j, True)) for j, r in res.routes.items())),
+        )
         try:
-            path = self._route(view, res, d, tuple(start), int(t0), goal, int(deadline), began)
+            if key in self._memo:
+                self.stats.cached += 1
+                path = self._memo[key]
+            else:
+                path = self._route(view, res, d, start, t0, goal, deadline, began)
+                if len(self._memo) >= 4096:
+                    self._memo.clear()
+                self._memo[key] = path
         finally:
             self.stats.seconds += time.perf_counter() - began
         if path is None:
             self.stats.failures += 1
-        return path
+            return None
+        return list(path)
 
     def _rng(self, view: TimeExpandedView, res: Reservations, d: int, start: Cell, t0: int):
         # Seeded from the call's own data, not a running stream, so a subproblem gets the same

@@ -113,7 +113,9 @@ def test_turning_term_prefers_straight_routes():
         assert len(path) - 1 == 13
         ant_turns.append(count_turns(path))
     assert np.mean(ant_turns) < 0.7 * random_turns
-    greedy = AntRouter(seed=0)(view, Reservations(view), 0, (0, 0), 0, Goal((7, 6)), 20)
+    greedy = AntRouter(seed=0, greedy_ant=True)(
+        view, Reservations(view), 0, (0, 0), 0, Goal((7, 6)), 20
+    )
     assert count_turns(greedy) == 1  # the greedy first ant goes straight, turns once
 
 
