@@ -25,6 +25,7 @@ import numpy as np
 from ortools.sat.python import cp_model
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from dmfb.validate import validate_subproblem
 from scheduler.view import STEPS, TimeExpandedView
 
 UNREACHABLE = 1 << 30
@@ -588,7 +589,8 @@ def solve_subproblem(
     if lb > cap:
         return result("infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}")
     ub = cap
-    if hint is not None and hint.routed and lb <= hint.latest_arrival <= cap:
+    hint_fits = hint is not None and hint.routed and lb <= hint.latest_arrival <= cap
+    if hint_fits:
         ub = hint.latest_arrival
 
     if latest is not None and objective == "cells":
@@ -603,6 +605,12 @@ def solve_subproblem(
             more.log = [*out.log, "the hint is not a legal routing", *more.log]
             out = more
         reason = "; ".join(out.log)
+        if out.routes is None and out.status == "unknown" and hint_fits:
+            if not validate_subproblem(problem, sub, hint.droplets):
+                # Out of time, but the hint is a legal routing: better than nothing, and honest.
+                log = [*out.log, "out of time: returned the hint (checked by the validator)"]
+                out = _Outcome("feasible", list(hint.droplets), out.bound, log=log)
+                reason = "; ".join(out.log)
         if out.routes is None:
             if out.status == "infeasible":
                 reason = f"no routing with latest arrival <= {cap}: " + reason

@@ -194,10 +194,23 @@ def test_cells_objective_and_hint():
 
 
 def test_honest_status_without_time():
-    """No time at all: 'unknown', not routed, with the reason and the bound so far."""
+    """No time at all: 'unknown', not routed, with the reason and the bound so far; with a
+    legal hint, that hint as 'feasible'."""
     sub = Subproblem(1, (), (Net("a", ((0, 0),), (3, 0)), Net("b", ((0, 3),), (3, 3))))
-    sol = solve_subproblem(Problem("u", 4, 4, (sub,), 20), sub, time_limit=0.0)
+    p = Problem("u", 4, 4, (sub,), 20)
+    sol = solve_subproblem(p, sub, time_limit=0.0)
     assert sol.status == "unknown" and not sol.routed and sol.reason and sol.bound == 3
+    slow = SubproblemSolution(
+        1,
+        True,
+        [
+            DropletRoute("a", (0, 0), (3, 0), [(0, 0), (0, 0), (1, 0), (2, 0), (3, 0)]),
+            DropletRoute("b", (0, 3), (3, 3), [(0, 3), (1, 3), (2, 3), (3, 3)]),
+        ],
+    )
+    with_hint = solve_subproblem(p, sub, time_limit=0.0, hint=slow)
+    assert with_hint.status == "feasible" and with_hint.routed and with_hint.bound == 3
+    assert with_hint.latest_arrival == 4 and "hint" in with_hint.reason
 
 
 def test_strategies_agree():
