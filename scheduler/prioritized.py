@@ -263,7 +263,8 @@ class PrioritizedScheduler:
       the result;
     * ``seed``: for the random orders of the repair loop (and nothing else);
     * ``improve``: run the post-pass that lowers the latest arrival; it gives up after
-      ``improve_tries`` failed searches for one cycle less;
+      ``improve_tries`` failed searches for one cycle less (None: the number of nets, at
+      least 3);
     * ``max_rips``: rip-ups per net before the loop restarts with a new order;
     * ``max_restarts``: orders tried before giving up (besides the time limit);
     * ``max_start_stalls``: start stalls tried for a router that is not complete;
@@ -283,7 +284,7 @@ class PrioritizedScheduler:
         max_start_stalls: int = 4,
         reverse: bool = True,
         forward_share: float = 0.4,
-        improve_tries: int = 3,
+        improve_tries: int | None = None,
     ):
         self.router = router
         self.time_limit = 4.5 if time_limit is None else float(time_limit)
@@ -689,6 +690,7 @@ class PrioritizedScheduler:
         step = max(1, (latest - bound) // 4)
         restarts = max(2, min(len(units), 8))
         misses = 0
+        tries = self.improve_tries if self.improve_tries is not None else max(3, len(units))
         while latest > bound:
             target = max(bound, latest - step)
             late = [u for u in order if max(len(best[d]) - 1 for d in u.droplets) == latest]
@@ -707,7 +709,7 @@ class PrioritizedScheduler:
             if got is None:
                 if step == 1:
                     misses += 1
-                    if misses >= self.improve_tries:
+                    if misses >= tries:
                         break
                     # Try again from a shuffled order (the rng has moved on).
                     order = [order[k] for k in rng.permutation(len(order))]
