@@ -132,7 +132,7 @@ class AntRouter:
     * ``max_visits`` [None], ``max_wait`` [None]: optional caps on entries into one cell and
       on consecutive stalls (off: the lookahead and the bound already stop wandering).
     * ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
-    * ``greedy_ant`` [False]: ant 0 of the first iteration takes the best-weighted move each
+    * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
       cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
     * ``lookahead`` [True]: walk only on co-reachable states (module doc).
     * ``patience`` [3]: stop after this many iterations without a better route;
@@ -163,7 +163,7 @@ class AntRouter:
         max_visits: int | None = None,
         max_wait: int | None = None,
         tau_ratio: float = 20.0,
-        greedy_ant: bool = False,
+        greedy_ant: bool = True,
         lookahead: bool = True,
         patience: int = 3,
         time_budget: float = 1.0,
