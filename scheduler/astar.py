@@ -48,6 +48,10 @@ class AStarRouter:
     """A* finds a route whenever one exists (stalls included), so the scheduler need not
     try start stalls itself."""
 
+    optimal = True
+    """Each route it returns arrives as early as the reservations allow (the scheduler's
+    lower bound on the latest arrival relies on it)."""
+
     name = "astar"
 
     def __init__(self, max_expansions: int | None = None):

@@ -655,12 +655,16 @@ class PrioritizedScheduler:
         return found, why
 
     def _lower_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
-        """The latest of the nets' arrivals each alone on the chip (a bound for A*)."""
+        """The latest of the nets' arrivals each alone on the chip (with an ``optimal`` router
+        such as A*; else the largest distance around blockages)."""
         bound = 0
         for u in units:
             sink = view.droplets[u.droplets[0]].sink
             bound = max(bound, max(_dist(view.droplets[d].source, sink) for d in u.droplets))
-        if not self.complete:
+        for d, drop in enumerate(view.droplets):
+            far = view.distances(d)[drop.source[0] * view.height + drop.source[1]]
+            bound = max(bound, far)  # BFS around blockages (-1 if unreachable: no effect)
+        if not getattr(self.router, "optimal", False):
             return bound
         for u in units:
             res = Reservations(view)
