@@ -193,7 +193,15 @@ def main(argv: list[str] | None = None) -> int:
         help="time deepening against direct (objective latest, no hint)",
     )
     ap.add_argument("-o", "--output", default=str(OUT))
+    ap.add_argument("--table", action="store_true", help="print the table of the JSON; no run")
     args = ap.parse_args(argv)
+
+    if args.table:
+        data = json.loads(Path(args.output).read_text())
+        print(HEADER)
+        for name, run in data["runs"].items():
+            print(summary_row(name, run["subproblems"]))
+        return 0
 
     names: list[str] = []
     for item in args.only:
