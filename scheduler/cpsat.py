@@ -478,37 +478,31 @@ def _solve_feasible(view, horizon, deadline_at, workers, seed, hint, cells=False
     return out
 
 
-def _deepening(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
+def _deepening(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _Outcome:
     """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal.
 
-    With a hint whose latest arrival is ``ub``, T = ub is solved first (quick: the hint is a
-    complete solution), so that running out of time later still leaves a feasible answer.
+    ``known``: legal routes (checked by the validator) with latest arrival ``ub``, e.g. the
+    hint; once every T below ``ub`` is proven infeasible they are optimal, with no solve at ub.
     """
     log: list[str] = []
-    best = None
-    if hint is not None and ub > lb:
-        out = _solve_feasible(view, ub, deadline_at, workers, seed, hint)
-        log += out.log
-        best = out.routes
-        if best is not None:
-            ub -= 1
     for t in range(lb, ub + 1):
+        if t == ub and known is not None:
+            log.append(f"T={t}: the hint (legal, checked by the validator)")
+            return _Outcome("optimal", list(known), t, log=log)
         if time.perf_counter() >= deadline_at:
             log.append(f"T={t}: out of time")
-            return _Outcome("feasible" if best else "unknown", best, t, log=log)
+            return _Outcome("unknown", None, t, log=log)
         out = _solve_feasible(view, t, deadline_at, workers, seed, hint)
         log += out.log
         if out.status == "infeasible":
             continue
         if out.routes is not None:
             return _Outcome("optimal", out.routes, t, log=log)
-        return _Outcome("feasible" if best else "unknown", best, t, log=log)
-    if best is not None:
-        return _Outcome("optimal", best, ub + 1, log=log)
+        return _Outcome("unknown", None, t, log=log)
     return _Outcome("infeasible", None, ub + 1, log=log)
 
 
-def _direct(view, lb, ub, deadline_at, workers, seed, hint) -> _Outcome:
+def _direct(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _Outcome:
     """One model with horizon ``ub`` that minimises the latest arrival."""
     try:
         m = build_model(view, ub, latest_objective=True, deadline_at=deadline_at)
@@ -590,27 +584,29 @@ def solve_subproblem(
         return result("infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}")
     ub = cap
     hint_fits = hint is not None and hint.routed and lb <= hint.latest_arrival <= cap
+    known = None
     if hint_fits:
         ub = hint.latest_arrival
+        if not validate_subproblem(problem, sub, hint.droplets):
+            known = hint.droplets
 
     if latest is not None and objective == "cells":
         out = _Outcome("optimal", None, None)
         t_opt, t_status, t_bound = latest, "given", None
     else:
         run = _deepening if strategy == "deepening" else _direct
-        out = run(view, lb, ub, deadline_at, workers, seed, hint)
+        out = run(view, lb, ub, deadline_at, workers, seed, hint, known)
         if out.routes is None and ub < cap and out.status == "infeasible":
             # Nothing up to the hint's latest arrival: the hint breaks a rule. Search on.
             more = run(view, ub + 1, cap, deadline_at, workers, seed, None)
             more.log = [*out.log, "the hint is not a legal routing", *more.log]
             out = more
         reason = "; ".join(out.log)
-        if out.routes is None and out.status == "unknown" and hint_fits:
-            if not validate_subproblem(problem, sub, hint.droplets):
-                # Out of time, but the hint is a legal routing: better than nothing, and honest.
-                log = [*out.log, "out of time: returned the hint (checked by the validator)"]
-                out = _Outcome("feasible", list(hint.droplets), out.bound, log=log)
-                reason = "; ".join(out.log)
+        if out.routes is None and out.status == "unknown" and known is not None:
+            # Out of time, but the hint is a legal routing: better than nothing, and honest.
+            log = [*out.log, "out of time: returned the hint (checked by the validator)"]
+            out = _Outcome("feasible", list(known), out.bound, log=log)
+            reason = "; ".join(out.log)
         if out.routes is None:
             if out.status == "infeasible":
                 reason = f"no routing with latest arrival <= {cap}: " + reason
