@@ -114,6 +114,7 @@ def main() -> None:
     ap.add_argument("--modes", nargs="*", default=["cell", "cell-time"])
     ap.add_argument("--suite", nargs="*", default=[], help="suite files/names to time")
     ap.add_argument("--param", nargs="*", default=[], help="AntRouter overrides k=v")
+    ap.add_argument("--no-astar", action="store_true", help="skip the A* rows")
     ap.add_argument("--time-limit", type=float, default=None,
                     help="scheduler seconds per subproblem (default: scheduler.api's)")
     args = ap.parse_args()
@@ -134,7 +135,8 @@ def main() -> None:
     for name in args.bench:
         p = load_problem(name)
         rows = opt.get(name, {})
-        configs = [("astar", None)] + [(f"iaca-{m}", m) for m in args.modes]
+        configs = [] if args.no_astar else [("astar", None)]
+        configs += [(f"iaca-{m}", m) for m in args.modes]
         for label, mode in configs:
             for seed in args.seeds if mode else [0]:
                 if mode is None:
@@ -171,15 +173,16 @@ def main() -> None:
                           f"{c.missed} | | | | | | | |")
     for spec in args.suite:
         p = load_problem(spec)
-        for label, mode in [("astar", None)] + [(f"iaca-{m}", m) for m in args.modes]:
+        rows = [] if args.no_astar else [("astar", None)]
+        for label, mode in rows + [(f"iaca-{m}", m) for m in args.modes]:
             router = AStarRouter() if mode is None else AntRouter(pheromone=mode, **overrides)
             sol, wall = run(p, router, 0, args.time_limit)
             bad = validate(p, sol)
             s = sol.subproblems[0]
             print(f"| {spec} | {label} | 0 | {int(s.routed)}/1{' INVALID' if bad else ''} | | "
                   f"{s.latest_arrival if s.routed else '-'} | | | "
-                  f"{subproblem_metrics(s, p.subproblems[0]).used_cells} | {wall:.2f} | |",
-                  flush=True)
+                  f"{subproblem_metrics(s, p.subproblems[0]).used_cells} | {wall:.2f} "
+                  f"(CPU {s.cpu_time:.2f}) | |", flush=True)
 
 
 if __name__ == "__main__":
