@@ -163,13 +163,17 @@ def walk(
     plen = np.zeros(act.size)  # length of each walking ant's path so far
     prefix = np.zeros((n_ants, maxlen))  # path length up to each depth (for backtracking)
     prefix_flat = prefix.reshape(-1)
+    bounded = bound is not None
     bound = np.inf if bound is None else float(bound)
+    # the weights row an ant uses after move k from cell i: nbr[i, k] * 9 + label k + 1
+    nbr_ph = nbr * 9 + np.arange(1, 9)[None, :]
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
     limit = max_steps if max_steps is not None else 2 * maxlen + 1
     steps = 0
     while act.size and steps < limit:
         steps += 1
         cand = nbr[pos]
+        cand_ph = nbr_ph[pos]
         w = weights[ph]
         np.putmask(w, vis[row[:, None] + cand], 0.0)
         cum = w.cumsum(axis=1)
@@ -194,6 +198,7 @@ def walk(
                     pos[back] = cells[sb, jb]
                     ph[back] = pos[back] * 9 + moves[sb, jb] + 1
                     cand[back] = nbr[pos[back]]
+                    cand_ph[back] = nbr_ph[pos[back]]
                     wb = weights[ph[back]]
                     np.putmask(wb, vis[row[back][:, None] + cand[back]], 0.0)
                     w[back] = wb
@@ -209,7 +214,9 @@ def walk(
                 act, pos, ph, d, row, base, plen = (
                     act[keep], pos[keep], ph[keep], d[keep], row[keep], base[keep], plen[keep]
                 )
-                cand, w, cum, total = cand[keep], w[keep], cum[keep], total[keep]
+                cand, cand_ph, w, cum, total = (
+                    cand[keep], cand_ph[keep], w[keep], cum[keep], total[keep]
+                )
                 if not act.size:
                     break
         # u < total strictly, so the first cumulative weight above u has a positive weight
@@ -219,7 +226,8 @@ def walk(
         if q0 > 0.0:
             greedy = rng.random(act.size) < q0
             k = np.where(greedy, np.argmax(w, axis=1), k)
-        new = cand.reshape(-1)[lanes8[: act.size] + k]
+        pick = lanes8[: act.size] + k
+        new = cand.reshape(-1)[pick]
         if local_update is not None:
             xi, tau0 = local_update
             tau[pos, k] = (1.0 - xi) * tau[pos, k] + xi * tau0
@@ -230,13 +238,13 @@ def walk(
         cells_flat[at] = new
         moves_flat[at] = k
         vis[row + new] = True
-        plen += STEP_COST[k]
-        prefix_flat[at] = plen
         d += 1
         pos = new
-        ph = new * 9 + k + 1
+        ph = cand_ph.reshape(-1)[pick]
         done = new == goal
-        if bound < np.inf:
+        if bounded:  # path lengths are only needed for the bound
+            plen += STEP_COST[k]
+            prefix_flat[at] = plen
             done |= plen > bound
         if done.any():
             fin = act[done]
@@ -374,12 +382,16 @@ class AntPlanner:
             corner_cutting=self.corner_cutting, connectivity=self.connectivity,
         ):
             raise Unreachable(f"goal {env.goal} is unreachable from start {env.start}")
+        result = PlanResult(self.name, [], x=self.x, y=self.y, seed=seed, params=self.get_params())
+        if env.start == env.goal:  # nothing to search (and S = 0 would break Q / S)
+            result.path = [env.start]
+            result.elapsed_s = time.perf_counter() - t0
+            return result
         rng = np.random.default_rng(seed)
         eta = self._heuristic(env)
         tau = self._initial_tau(env)
         options = self._walk_options(env)
         best = _Best()
-        result = PlanResult(self.name, [], x=self.x, y=self.y, seed=seed, params=self.get_params())
         for it in range(1, self.n_iterations + 1):
             walks = walk(
                 env, tau, eta, self.n_ants, rng, alpha=self.alpha,

@@ -49,8 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         steps = IACA().step_limit(grid)
         print(f"{size} {name}: IACA {statistics.mean(times):.2f} s wall per run "
               f"(min {min(times):.2f}; CPU time {statistics.mean(cpu):.2f} s), "
-              f"seeds 0-{args.seeds - 1}, step budget {steps} (last run: "
-              f"last L {r.length:.2f} T {r.turns}); exact ms: "
+              f"seeds 0-{args.seeds - 1}, step budget {steps} (last run "
+              f"L {r.length:.2f} T {r.turns}); exact ms: "
               + ", ".join(f"{k} {v:.1f}" for k, v in exact.items()))
     if not args.no_profile:
         grid = load_map("paperlike_50x50")

@@ -113,6 +113,18 @@ def test_bound_stops_ants_that_cannot_win():
     assert r.path[-1] == (7, 7) and r.abandoned_ants > 0
 
 
+@pytest.mark.parametrize("planner", planners(n_ants=3, n_iterations=2))
+def test_start_equals_goal(planner):
+    r = planner.plan(SMALL, start=(2, 2), goal=(2, 2), seed=0)
+    assert r.path == [(2, 2)] and r.length == 0 and r.turns == 0
+
+
+def test_four_connected_paths_are_orthogonal():
+    r = IACA(n_ants=6, n_iterations=4, connectivity=4).plan(SMALL, seed=0)
+    steps = {(b[0] - a[0], b[1] - a[1]) for a, b in zip(r.path, r.path[1:], strict=False)}
+    assert steps <= {(1, 0), (-1, 0), (0, 1), (0, -1)} and r.path[-1] == (7, 7)
+
+
 def test_bad_parameters_and_unreachable_goal():
     with pytest.raises(ValueError):
         IACA(n_ants=0)
