@@ -52,7 +52,10 @@ def plot_map(ax, grid: np.ndarray, paths: Mapping[str, list], title: str = "") -
 
 
 def plot_convergence(ax, results: Mapping[str, PlanResult], title: str = "") -> None:
-    """Best-so-far path length per iteration (the paper's convergence curve)."""
+    """Length of the best-so-far path per iteration (the paper's convergence curve).
+
+    IACA's best is the path of least S, so its length may rise when S falls.
+    """
     for i, (name, r) in enumerate(results.items()):
         if r.best_length_per_iteration:
             its = np.arange(1, len(r.best_length_per_iteration) + 1)
