@@ -102,6 +102,54 @@ def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solutio
     return Solution(problem.name, subs, router=name, seed=seed), time.perf_counter() - t
 
 
+def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
+    """Per case: IACA (cell pheromone, seed 0) routed / latest T / CPU s, A*, peer, CP-SAT."""
+    from dmfb.io import bundled_names
+
+    peers = {}
+    here = os.path.dirname(__file__)
+    with open(os.path.join(here, "data", "peers.json")) as f:
+        peers = json.load(f)["peers"]
+    opt = {}
+    if os.path.exists(optima):
+        with open(optima) as f:
+            for k, v in json.load(f).get("runs", {}).items():
+                s0 = v["subproblems"][0]
+                opt[k] = (s0["T"] if s0["status"] == "optimal" else None, s0.get("bound"))
+    names = []
+    for spec in specs:
+        if spec in ("suite1", "suite2"):
+            names += [n for n in bundled_names() if n.startswith(spec + "/")]
+        else:
+            names.append(spec)
+    limit = DEFAULT_TIME_LIMIT["iaca"] if limit is None else limit
+    print(f"\nsuite table: scheduler budget {limit:g} s CPU per case, seed 0")
+    print("| case | IACA routed | IACA T | IACA CPU s | valid | A* T | A* CPU s | peer best T "
+          "| CP-SAT opt (bound) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    tot = worst = 0.0
+    for name in names:
+        p = load_problem(name)
+        sol, _ = run(p, AntRouter(pheromone="cell", **overrides), 0, limit)
+        bad = validate(p, sol)
+        s = sol.subproblems[0]
+        tot += s.cpu_time
+        worst = max(worst, s.cpu_time)
+        a_t = a_cpu = "-"
+        if astar:
+            asol, _ = run(p, AStarRouter(), 0, limit)
+            a = asol.subproblems[0]
+            a_t = a.latest_arrival if a.routed else "FAIL"
+            a_cpu = f"{a.cpu_time:.2f}"
+        peer = peers.get(name, {}).get("best_T", "-")
+        o = opt.get(name)
+        o_s = "-" if o is None else f"{o[0] if o[0] is not None else '-'} ({o[1]})"
+        print(f"| {name.split('/')[-1]} | {int(s.routed)}/1 | "
+              f"{s.latest_arrival if s.routed else '-'} | {s.cpu_time:.2f} | "
+              f"{'yes' if not bad else 'NO'} | {a_t} | {a_cpu} | {peer} | {o_s} |", flush=True)
+    print(f"\nIACA CPU {tot:.1f} s in all, worst case {worst:.2f} s")
+
+
 def main() -> None:
     """Print the measured table (markdown)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -115,6 +163,10 @@ def main() -> None:
     ap.add_argument("--suite", nargs="*", default=[], help="suite files/names to time")
     ap.add_argument("--param", nargs="*", default=[], help="AntRouter overrides k=v")
     ap.add_argument("--no-astar", action="store_true", help="skip the A* rows")
+    ap.add_argument("--suite-table", nargs="*", default=[],
+                    help="per-case table: suite1, suite2 or case names (IACA cell vs A*, peer)")
+    ap.add_argument("--optima", default="benchmarks/results/cpsat_optimum.json",
+                    help="CP-SAT results JSON for the suite table's optimum column")
     ap.add_argument("--time-limit", type=float, default=None,
                     help="scheduler seconds per subproblem (default: scheduler.api's)")
     args = ap.parse_args()
@@ -171,6 +223,8 @@ def main() -> None:
                     print(f"|  | per-droplet vs A* | | calls {c.calls}: same arrival {c.same}, "
                           f"later {c.later} (+{c.extra} cycles), ants None where A* found "
                           f"{c.missed} | | | | | | | |")
+    if args.suite_table:
+        suite_table(args.suite_table, args.time_limit, overrides, not args.no_astar, args.optima)
     for spec in args.suite:
         p = load_problem(spec)
         rows = [] if args.no_astar else [("astar", None)]

@@ -165,6 +165,7 @@ class AntRouter:
         tau_ratio: float = 20.0,
         greedy_ant: bool = True,
         lookahead: bool = True,
+        tight: bool = True,
         patience: int = 3,
         time_budget: float = 1.0,
         seed: int | None = 0,
@@ -197,6 +198,7 @@ class AntRouter:
         self.tau_ratio = float(tau_ratio)
         self.greedy_ant = bool(greedy_ant)
         self.lookahead = bool(lookahead)
+        self.tight = bool(tight)
         self.patience = int(patience)
         self.time_budget = float(time_budget)
         self.seed = seed
@@ -208,6 +210,7 @@ class AntRouter:
         gamma[:, 0] = 1.0
         self._gamma = gamma
         self._dist_cache: dict = {}
+        self._w_cache: dict = {}
         self._memo: dict = {}
 
     @property
@@ -217,12 +220,20 @@ class AntRouter:
         scheduler need not retry with start stalls."""
         return self.lookahead and self.max_visits is None and self.max_wait is None
 
+    @property
+    def optimal(self) -> bool:
+        """True with ``tight`` (and ``complete``): the window then ends at the earliest cycle
+        any walk over open states reaches the goal, and the lookahead makes every ant arrive
+        there, so each route's arrival is the earliest (its cells are the colony's choice).
+        The scheduler then takes its lower bound from single-droplet routes."""
+        return self.tight and self.complete
+
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = (
             "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
             "stall_heuristic reuse "
-            "max_visits max_wait tau_ratio greedy_ant lookahead patience time_budget seed"
+            "max_visits max_wait tau_ratio greedy_ant lookahead tight patience time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
 
@@ -344,7 +355,19 @@ class AntRouter:
             while True:
                 hb = H if H.shape[0] == 1 else H[: bound - t0 + 1]
                 col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
-                if col.feasible(bound):
+                if self.tight:
+                    # The earliest cycle any ant can arrive at (a forward sweep over the open
+                    # states): the window shrinks to it, so the lookahead keeps every ant on
+                    # states of earliest-arrival routes and the colony chooses among those.
+                    first = col.earliest()
+                    if first == -1:
+                        self.stats.infeasible += 1
+                        return None
+                    if first is not None:
+                        bound = lb = t0 + first
+                        col.exact = True
+                        break
+                elif col.feasible(bound):
                     break
                 if bound >= cap:
                     self.stats.infeasible += 1
@@ -501,6 +524,8 @@ class _Colony:
             sx, sy = goal.cell
             if not goal.park:
                 self.goal_open = allowed[:, sx, sy].copy()
+            elif hasattr(res, "park_column"):
+                self.goal_open = res.park_column(d, goal.cell)[cycles]
             elif hasattr(res, "park_masks"):
                 self.goal_open = res.park_masks(d)[cycles, sx, sy]
             else:
@@ -522,10 +547,23 @@ class _Colony:
         self.W = None
         if self.static_h:
             # Heuristic weights eta^beta per (heading, cell, move): one lookup per step.
+            # They depend on the distance map only, so they are cached by it.
             hs = self.H[0]
-            cand = np.arange(self.n_cells)[:, None] + self.off
-            eta = self._eta_beta(hs[:, None], hs[np.clip(cand, 0, self.n_cells - 1)])
-            self.W = eta**router.beta * self.col_factor
+            wk = (self.h2, hs.tobytes())
+            self.W = router._w_cache.get(wk)
+            if self.W is None:
+                cand = np.arange(self.n_cells)[:, None] + self.off
+                eta = self._eta_beta(hs[:, None], hs[np.clip(cand, 0, self.n_cells - 1)])
+                self.W = eta**router.beta * self.col_factor
+                if len(router._w_cache) > 256:
+                    router._w_cache.clear()
+                router._w_cache[wk] = self.W
+        last = res.cycles - 1 if goal.follow is None else max(res.cycles, len(goal.follow)) - 1
+        self.static_from = max(0, last - t0)
+        """From this step on the open states and the goal no longer change."""
+        self.exact = False
+        """True when the window ends at the earliest possible arrival (``tight``): every ant
+        on co-reachable states then arrives exactly at its end."""
 
     def flat(self, cell: Cell) -> int:
         """The flat padded index of ``cell``."""
@@ -543,6 +581,38 @@ class _Colony:
             return True
         inside = block_open is not None and bool(self.inside[self.start])
         return inside and bool(block_open[1][cand].any())
+
+    def earliest(self) -> int | None:
+        """The fewest cycles after ``t0`` in which a walk over open states reaches the goal
+        within the colony's window (a forward sweep, one dilation per cycle); None if none
+        does within it, -1 if none ever can (the reachable set died out or stopped changing
+        after the reservations' and the mate's last cycle)."""
+        open_, block_open, inside = self.open, self.block_open, self.inside
+        h2 = self.h2
+
+        def dilate(x: np.ndarray) -> np.ndarray:
+            out = x.copy()
+            out[:-h2] |= x[h2:]
+            out[h2:] |= x[:-h2]
+            out[:-1] |= x[1:]
+            out[1:] |= x[:-1]
+            return out
+
+        cur = np.zeros(self.n_cells, dtype=bool)
+        cur[self.start] = True
+        for s in range(1, open_.shape[0]):
+            nxt = dilate(cur) & open_[s]
+            if block_open is not None:
+                # Inside its start block a droplet may step to a free or a block cell.
+                nxt |= dilate(cur & inside) & block_open[s]
+            if self.goal_open[s] and nxt[self.target[s]]:
+                return s
+            if not nxt.any():
+                return -1
+            if s > self.static_from and np.array_equal(nxt, cur):
+                return -1  # a fixed point of cycles that no longer change: never
+            cur = nxt
+        return None
 
     def masks(self, bound: int) -> tuple[np.ndarray, np.ndarray | None]:
         """The open states (free cells, start-block cells) an ant may enter, for ``bound``.
@@ -671,6 +741,8 @@ class _Colony:
                 waited = np.where(k == 0, waited + 1, 0)
             hist_pos.append(pos)
             hist_k.append(k)
+            if self.exact and s + 2 < bound - t0 + 1 and r.lookahead:
+                continue  # no ant can arrive before the window's end, and none dies
             done = pos == self.target[s + 1]
             if done.any():
                 break
