@@ -70,9 +70,9 @@ def evaluate(states, params: dict) -> dict:
         res = Reservations(view)
         for j, (r, park) in held.items():
             res.reserve(j, r, park)
-        t = time.perf_counter()
+        t = time.process_time()
         p = router(view, res, d, start, t0, goal, deadline)
-        seconds += time.perf_counter() - t
+        seconds += time.process_time() - t
         if q is None:
             continue
         out["calls"] += 1
@@ -105,8 +105,16 @@ def main() -> None:
           f"benchmarks {args.bench}; {len(states)} recorded calls")
     print()
     print("| AntRouter params | A* routed | same arrival | later (+cycles) | none | "
-          "cells vs A* | ants s | iterations |")
+          "cells vs A* | ants CPU s | iterations |")
     print("|---|---|---|---|---|---|---|---|")
+    astar = AStarRouter()
+    t = time.process_time()
+    for view, held, d, start, t0, goal, deadline, _ in states:
+        res = Reservations(view)
+        for j, (r, park) in held.items():
+            res.reserve(j, r, park)
+        astar(view, res, d, start, t0, goal, deadline)
+    print(f"| A* (same calls) | | | | | | {time.process_time() - t:.2f} (CPU) | |")
     for cfg in args.config:
         params = ast.literal_eval(cfg)
         r = evaluate(states, params)
