@@ -95,6 +95,47 @@ def edge_weights(
     return eta * t
 
 
+_TABLES: dict = {}
+
+
+def _tables(env: Environment, n_ants: int) -> np.ndarray:
+    """The walk's static tables for ``env`` and ``n_ants`` ants (cached for the last few).
+
+    States are ``cell * 9 + label`` (label 0 = no previous move, else move ``k + 1``), plus
+    the parked state ``Z = n_cells * 9`` of ants that are done. Row ``s`` of the returned
+    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]``. ``nxt[s, k]`` is the state
+    after move ``k`` from state ``s``: ``GOAL = Z + 1`` into the goal, ``DEAD = Z + 2`` for
+    the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``. ``tabu[s]`` holds the
+    offsets into the per-walk ``free`` array (layout ``cell * n_ants + ant``, ant added at
+    run time) of the eight neighbours and, in column 8, of the cell itself.
+    """
+    key = (id(env), n_ants)
+    hit = _TABLES.get(key)
+    if hit is not None and hit[0] is env:
+        return hit[1]
+    n, a = env.n_cells, n_ants
+    z = n * 9
+    nbr = env.nbr
+    goal = env.flat(env.goal)
+    cell_of = np.repeat(np.arange(n), 9)
+    nxt = np.empty((z + 1, 9), dtype=np.int64)
+    nxt[:z, :8] = nbr[cell_of] * 9 + np.arange(1, 9)[None, :]
+    nxt[:z, :8][nbr[cell_of] == goal] = z + 1
+    nxt[:z, :8][nbr[cell_of] == n] = z + 2  # illegal: weight 0, never drawn
+    nxt[:z, 8] = z + 2
+    nxt[z] = z
+    tabu = np.empty((z + 1, 9), dtype=np.int64)
+    tabu[:z, :8] = nbr[cell_of] * a  # the sentinel cell n maps to an always-zero block
+    tabu[:z, 8] = cell_of * a
+    tabu[z, :8] = (n + 1) * a  # parked ants: a block of ones (their one move stays open)
+    tabu[z, 8] = (n + 2) * a  # ... and a scratch block for their "visited" marks
+    table = np.concatenate([tabu, nxt], axis=1)  # one gather serves both
+    if len(_TABLES) >= 8:
+        _TABLES.clear()
+    _TABLES[key] = (env, table)
+    return table
+
+
 def walk(
     env: Environment,
     tau: np.ndarray,
@@ -126,136 +167,181 @@ def walk(
     ``bound``: an ant whose path is already longer than ``bound`` is abandoned (it can no
     longer beat a best-so-far path of length or score ``bound``); ``None``: no bound.
 
-    A backtracking ant returns in one step to the deepest cell of its path that still has an
-    allowed neighbour: the same outcome as stepping back cell by cell, without the steps.
+    A trapped ant (no allowed move) spends its step jumping back to the deepest cell of its
+    path that still has an allowed neighbour, and draws its next move from there in the next
+    step: the same outcome as stepping back cell by cell, in one step.
     """
     if trap not in TRAP_MODES:
         raise ValueError(f"trap must be one of {TRAP_MODES}, not {trap!r}")
     if local_update is not None and (heading_dependent or tau.ndim == 1):
         raise ValueError("the local update needs edge pheromone and a heading-free eta")
-    n = env.n_cells
-    nbr = env.nbr
-    start, goal = env.flat(env.start), env.flat(env.goal)
-    weights = edge_weights(tau, eta, nbr, alpha, heading_dependent)
+    n, na = env.n_cells, int(n_ants)
+    z = n * 9
+    goal_state_base = env.flat(env.goal) * 9 + 1  # state of the goal after move k: + k
+    start = env.flat(env.start)
+    table = _tables(env, na)
+    weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
     if not heading_dependent:
         weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
+    park = np.zeros((1, 8))
+    park[0, 0] = 1.0  # a parked ant always "moves" by k = 0 from Z to Z
+    weights = np.concatenate([weights, park])
     maxlen = int((~env.grid).sum()) + 1
-    cells = np.zeros((n_ants, maxlen), dtype=np.int64)
-    cells[:, 0] = start
-    moves = np.full((n_ants, maxlen), -1, dtype=np.int64)
-    cells_flat, moves_flat = cells.reshape(-1), moves.reshape(-1)
-    visited = np.zeros((n_ants, n + 1), dtype=bool)
-    visited[:, n] = True  # the sentinel: illegal moves look like visited cells
-    visited[:, start] = True
-    vis = visited.reshape(-1)
-    depth = np.ones(n_ants, dtype=np.int64)
-    arrived = np.zeros(n_ants, dtype=bool)
-    trapped = np.zeros(n_ants, dtype=bool)
-    lanes8 = np.arange(n_ants) * 8
-    # the state of the ants still walking, row by row in step with ``act``
-    act = np.arange(n_ants) if start != goal else np.arange(0)
-    arrived[:] = start == goal
-    pos = np.full(act.size, start, dtype=np.int64)
-    ph = pos * 9  # row of ``weights``: cell * 9 + previous label (0 = first step)
-    d = np.ones(act.size, dtype=np.int64)
-    row = act * (n + 1)  # offset of each ant's row in ``vis``
-    base = act * maxlen  # offset of each ant's row in ``cells`` / ``moves``
-    plen = np.zeros(act.size)  # length of each walking ant's path so far
-    prefix = np.zeros((n_ants, maxlen))  # path length up to each depth (for backtracking)
-    prefix_flat = prefix.reshape(-1)
+    limit = max_steps if max_steps is not None else 2 * maxlen + 1
+    width = limit + 3  # a parked ant keeps writing one slot further per step
+    states = np.zeros((na, width), dtype=np.int64)
+    states[:, 0] = start * 9
+    sflat = states.reshape(-1)
+    free = np.ones((n + 3) * na)
+    free[n * na:(n + 1) * na] = 0.0  # the sentinel: illegal moves look like visited cells
+    lanes = np.arange(na)
+    lane_col = lanes[:, None]
+    base = lanes * width
+    depth = np.ones(na, dtype=np.int64)
+    arrived = np.zeros(na, dtype=bool)
+    trapped = np.zeros(na, dtype=bool)
+    alive = np.ones(na, dtype=bool)
+    ph = np.full(na, start * 9, dtype=np.int64)
+    at = base + 1  # where each ant's next state goes in ``sflat``
+    if start == env.flat(env.goal):
+        arrived[:] = True
+        alive[:] = False
+        ph[:] = z
+    n_alive = int(alive.sum())
     bounded = bound is not None
     bound = np.inf if bound is None else float(bound)
-    # the weights row an ant uses after move k from cell i: nbr[i, k] * 9 + label k + 1
-    nbr_ph = nbr * 9 + np.arange(1, 9)[None, :]
+    cost9 = np.append(STEP_COST, 0.0)  # k = 8 (the dead-end pseudo-move) costs nothing
+    plen = np.zeros(na)
+    prefix = np.zeros((na, width)) if bounded else None
+    pflat = prefix.reshape(-1) if bounded else None
+    # preallocated buffers and views: a step is a fixed sequence of numpy calls writing into
+    # them (``take`` with mode="clip" writes straight into ``out``; "raise" would buffer)
+    w = np.empty((na, 8))
+    cum = np.empty((na, 8))
+    total = cum[:, 7]
+    row = np.empty((na, 18), dtype=np.int64)  # the gathered table rows
+    row_flat = row.reshape(-1)
+    tb = row[:, :9]
+    own = row[:, 8]
+    mask = np.empty((na, 9))
+    mask8 = mask[:, :8]
+    u = np.empty(na)
+    u_col = u[:, None]
+    le = np.empty((na, 8), dtype=bool)
+    le64 = le.view(np.uint64)  # the 8 comparison bytes of an ant as one word
+    kb = np.empty((na, 1), dtype=np.uint8)
+    k = kb.reshape(-1)
+    lane_nxt = lanes * 18 + 9
+    idx = np.empty(na, dtype=np.int64)
+    new = np.empty(na, dtype=np.int64)
+    chunk = min(limit, 256)
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
-    limit = max_steps if max_steps is not None else 2 * maxlen + 1
+    draws = np.empty((0, na))
+    greedy = None
     steps = 0
-    while act.size and steps < limit:
+    while n_alive and steps < limit:
+        t = steps % chunk
+        if t == 0:  # random numbers for many steps in one call
+            draws = rng.random((chunk, na))
+            draws *= shrink
+            if q0 > 0.0:
+                greedy = rng.random((chunk, na)) < q0
         steps += 1
-        cand = nbr[pos]
-        cand_ph = nbr_ph[pos]
-        w = weights[ph]
-        np.putmask(w, vis[row[:, None] + cand], 0.0)
-        cum = w.cumsum(axis=1)
-        total = cum[:, 7]
-        if not total.all():
-            # dead ends: backtrack to the deepest cell of the path with an open neighbour
-            si = np.flatnonzero(total == 0.0)
-            sa = act[si]
-            trapped[sa] = True
-            if trap == "backtrack":
-                ds = d[si]
-                dm = int(ds.max())
-                stacks = cells[sa, :dm]
-                open_ = ~vis[row[si][:, None, None] + nbr[stacks]]
-                open_ = open_.any(axis=2) & (np.arange(dm)[None, :] < ds[:, None])
-                ok = open_.any(axis=1)
-                j = dm - 1 - np.argmax(open_[:, ::-1], axis=1)
-                back, sb, jb = si[ok], sa[ok], j[ok]
-                if back.size:
-                    d[back] = jb + 1
-                    plen[back] = prefix[sb, jb]
-                    pos[back] = cells[sb, jb]
-                    ph[back] = pos[back] * 9 + moves[sb, jb] + 1
-                    cand[back] = nbr[pos[back]]
-                    cand_ph[back] = nbr_ph[pos[back]]
-                    wb = weights[ph[back]]
-                    np.putmask(wb, vis[row[back][:, None] + cand[back]], 0.0)
-                    w[back] = wb
-                    cum[back] = wb.cumsum(axis=1)
-                    total = cum[:, 7]
-                dead = si[~ok]  # an ant back at the start with nothing open: abandoned
-            else:
-                dead = si
-            if dead.size:
-                depth[act[dead]] = d[dead]
-                keep = np.ones(act.size, dtype=bool)
-                keep[dead] = False
-                act, pos, ph, d, row, base, plen = (
-                    act[keep], pos[keep], ph[keep], d[keep], row[keep], base[keep], plen[keep]
-                )
-                cand, cand_ph, w, cum, total = (
-                    cand[keep], cand_ph[keep], w[keep], cum[keep], total[keep]
-                )
-                if not act.size:
-                    break
-        # u < total strictly, so the first cumulative weight above u has a positive weight
-        u = rng.uniform(0.0, shrink, act.size)
-        u *= total
-        k = np.argmax(cum > u[:, None], axis=1)
-        if q0 > 0.0:
-            greedy = rng.random(act.size) < q0
-            k = np.where(greedy, np.argmax(w, axis=1), k)
-        pick = lanes8[: act.size] + k
-        new = cand.reshape(-1)[pick]
+        weights.take(ph, 0, w, "clip")
+        table.take(ph, 0, row, "clip")
+        tb += lane_col
+        free[own] = 0.0  # the ant's own cell joins its tabu list
+        free.take(tb, None, mask, "clip")
+        w *= mask8
+        w.cumsum(1, None, cum)
+        np.multiply(draws[t], total, out=u)
+        # roulette: k = number of cumulative weights <= u < total, so w[k] > 0; an ant with
+        # no allowed move has total 0 and gets k = 8, the dead-end pseudo-move
+        np.less_equal(cum, u_col, out=le)
+        np.bitwise_count(le64, out=kb)
+        if greedy is not None:
+            kk = np.where(greedy[t] & (total > 0.0), w.argmax(axis=1), k)
+        else:
+            kk = k
+        np.add(lane_nxt, kk, out=idx)
+        row_flat.take(idx, None, new, "clip")
         if local_update is not None:
-            xi, tau0 = local_update
-            tau[pos, k] = (1.0 - xi) * tau[pos, k] + xi * tau0
-            weights[pos * 9 + np.arange(9)[:, None], k] = eta[pos, k] * (
-                tau[pos, k] if alpha == 1.0 else tau[pos, k] ** alpha
+            _local_update(tau, weights, eta, ph, kk, z, alpha, *local_update)
+        if bounded:
+            plen += cost9[kk]
+        if new.max() > z or (bounded and plen.max() > bound):
+            n_alive -= _events(
+                new, kk, at, base, states, depth, arrived, trapped, alive, free, table,
+                plen, prefix, bound, z, goal_state_base, trap == "backtrack",
             )
-        at = base + d
-        cells_flat[at] = new
-        moves_flat[at] = k
-        vis[row + new] = True
-        d += 1
-        pos = new
-        ph = cand_ph.reshape(-1)[pick]
-        done = new == goal
-        if bounded:  # path lengths are only needed for the bound
-            plen += STEP_COST[k]
-            prefix_flat[at] = plen
-            done |= plen > bound
-        if done.any():
-            fin = act[done]
-            arrived[fin] = new[done] == goal
-            depth[fin] = d[done]
-            go = ~done
-            act, pos, ph, d, row, base, plen = (
-                act[go], pos[go], ph[go], d[go], row[go], base[go], plen[go]
-            )
-    depth[act] = d  # ants out of steps: abandoned, their partial paths kept for inspection
+        sflat[at] = new
+        if bounded:
+            pflat[at] = plen
+        at += 1
+        ph, new = new, ph
+    live = np.flatnonzero(alive)  # ants out of steps: abandoned, their partial paths kept
+    depth[live] = at[live] - base[live]
+    cells, moves = np.divmod(states, 9)
+    moves -= 1
     return Walks(cells, moves, depth, arrived, trapped, steps)
+
+
+def _local_update(tau, weights, eta, ph, k, z, alpha, xi, tau0) -> None:
+    """ACS's local update on the edges just used (not by parked or trapped ants)."""
+    used = (ph < z) & (k < 8)
+    pos, kk = ph[used] // 9, k[used].astype(np.int64)
+    tau[pos, kk] = (1.0 - xi) * tau[pos, kk] + xi * tau0
+    weights[pos * 9 + np.arange(9)[:, None], kk] = eta[pos, kk] * (
+        tau[pos, kk] if alpha == 1.0 else tau[pos, kk] ** alpha
+    )
+
+
+def _events(
+    new, k, at, base, states, depth, arrived, trapped, alive, free, table,
+    plen, prefix, bound, z, goal_state_base, backtrack,
+) -> int:
+    """The rare cases of a step: arrivals, dead ends, ants over the bound. Returns how many
+    ants stopped; edits the state arrays in place (a stopped ant is parked in state Z).
+
+    Usually one or two ants per step, so they are handled one by one with scalar indexing.
+    """
+    sflat = states.reshape(-1)
+    stopped = 0
+    if prefix is not None:
+        ants = np.flatnonzero((new > z) | ((plen > bound) & (new < z)))
+    else:
+        ants = np.flatnonzero(new > z)
+    for a in ants.tolist():
+        s = int(new[a])
+        if s == z + 1:  # arrived: record the goal state here, then park the ant
+            sflat[at[a]] = goal_state_base + int(k[a])
+            at[a] += 1
+        elif s == z + 2:  # no allowed move
+            trapped[a] = True
+            d = int(at[a] - base[a])
+            if backtrack:
+                # the deepest cell of the path (the stack) with an open neighbour; usually
+                # the previous one, so look back one cell at a time
+                stack = states[a]
+                j = d - 2
+                while j >= 0 and not free[table[stack[j], :8] + a].any():
+                    j -= 1
+                if j >= 0:  # resume from depth j: its state is rewritten, the next goes after
+                    new[a] = stack[j]
+                    at[a] = base[a] + j
+                    if prefix is not None:
+                        plen[a] = prefix[a, j]
+                    continue
+        else:  # over the bound after this move: keep the move, then stop
+            sflat[at[a]] = s
+            at[a] += 1
+        depth[a] = at[a] - base[a]
+        arrived[a] = s == z + 1
+        new[a] = z
+        alive[a] = False
+        plen[a] = -np.inf  # parked ants never trip the bound again
+        stopped += 1
+    return stopped
 
 
 def euclid_table(env: Environment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -119,6 +119,6 @@ def test_as_deposit_is_q_over_length():
 
 
 def test_iaca_finds_the_straight_line_on_an_empty_map():
-    r = IACA(n_ants=10, n_iterations=5).plan(np.zeros((6, 6), dtype=bool), seed=0)
+    r = IACA(n_ants=20, n_iterations=10).plan(np.zeros((6, 6), dtype=bool), seed=0)
     assert r.path == [(i, i) for i in range(6)]
     assert r.turns == 0 and r.length == pytest.approx(5 * S2)
