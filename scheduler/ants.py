@@ -166,6 +166,7 @@ class AntRouter:
         greedy_ant: bool = True,
         lookahead: bool = True,
         tight: bool = True,
+        greedy_stop: bool = True,
         patience: int = 3,
         time_budget: float = 1.0,
         seed: int | None = 0,
@@ -199,6 +200,7 @@ class AntRouter:
         self.greedy_ant = bool(greedy_ant)
         self.lookahead = bool(lookahead)
         self.tight = bool(tight)
+        self.greedy_stop = bool(greedy_stop)
         self.patience = int(patience)
         self.time_budget = float(time_budget)
         self.seed = seed
@@ -233,7 +235,8 @@ class AntRouter:
         names = (
             "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
             "stall_heuristic reuse "
-            "max_visits max_wait tau_ratio greedy_ant lookahead tight patience time_budget seed"
+            "max_visits max_wait tau_ratio greedy_ant lookahead tight greedy_stop patience "
+            "time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
 
@@ -400,6 +403,17 @@ class AntRouter:
         for it in range(self.iterations):
             iters += 1
             greedy = self.greedy_ant and it == 0
+            if greedy and self.greedy_stop and best is None:
+                # The greedy ant walks alone first (a scalar walk, far cheaper than a
+                # lock-step colony step); if it reaches the lower bound the call ends.
+                walked = col.walk_greedy(bound)
+                if walked is not None and t0 + walked[2].shape[0] <= lb:
+                    _, paths, moves = walked
+                    greedy_key = (t0 + moves.shape[0], int(_new_cells(paths, known)[0]),
+                                  int(_turns(moves)[0]))
+                    best = (greedy_key, paths[:, 0].copy())
+                    self.stats.lower_bound_hits += 1
+                    break
             walked = col.walk(bound, tau, rng, greedy)
             improved = False
             if walked is not None:
@@ -677,6 +691,41 @@ class _Colony:
         phi = np.where(fin, phi, 0.0)
         gamma = self.gamma[:, None, :] if heading is None else self.gamma[heading]
         return (phi if heading is not None else phi[None]) + gamma
+
+    def walk_greedy(self, bound):
+        """The greedy ant alone (ant 0 of :meth:`walk` with ``greedy``, the same route):
+        the best-weighted open move each cycle. Same return as :meth:`walk`, or None."""
+        t0 = self.t0
+        open_, block_open = self.masks(bound)
+        off = self.off
+        W = self.W
+        pos, heading = self.start, 0
+        path, ks = [pos], []
+        for s in range(bound - t0):
+            cand = pos + off
+            ok = open_[s + 1][cand]
+            if block_open is not None and self.inside[pos]:
+                ok = ok | block_open[s + 1][cand]
+            if W is not None:
+                weight = W[heading, pos] * ok
+            else:
+                hj = self.H[s + 1][cand]
+                hi = self.H[s][pos : pos + 1][:, None]
+                eta = self._eta_beta(hi, hj[None], np.array([heading]))[0]
+                weight = eta**self.r.beta * self.col_factor * ok
+            k = int(weight.argmax())
+            if weight[k] <= 0:
+                return None
+            pos = pos + int(off[k])
+            if k > 0:
+                heading = k
+            path.append(pos)
+            ks.append(k)
+            if pos == self.target[s + 1]:
+                break
+        if pos != self.target[len(ks)]:
+            return None
+        return np.zeros(1, dtype=np.int64), np.array(path)[:, None], np.array(ks)[:, None]
 
     def walk(self, bound, tau, rng, greedy):
         """One iteration: the ants walk in lock-step until the first of them arrives.
