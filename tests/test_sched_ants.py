@@ -222,3 +222,42 @@ def test_complete_only_with_lookahead_and_no_limits():
     assert AntRouter().complete
     assert not AntRouter(lookahead=False).complete
     assert not AntRouter(max_wait=3).complete
+
+
+@settings(max_examples=15, deadline=None)
+@given(chips(), st.booleans())
+def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop):
+    """With ``tight`` every route arrives at A*'s earliest arrival (around held routes)."""
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    ants, exact = AntRouter(seed=1, greedy_stop=greedy_stop), AStarRouter()
+    for d, drop in enumerate(view.droplets):
+        p = ants(view, res, d, drop.source, 0, Goal(drop.sink), 30)
+        q = exact(view, res, d, drop.source, 0, Goal(drop.sink), 30)
+        assert (p is None) == (q is None)
+        if p is None:
+            return
+        assert len(p) == len(q)
+        _legal_steps(view, res, d, p, 0)
+        res.reserve(d, p)
+
+
+def test_tight_merge_meets_the_mate_earliest():
+    """A 3-pin net's second droplet meets its mate's route as early as A* does."""
+    net = Net("m", ((0, 0), (6, 0)), (3, 5))
+    sub = Subproblem(1, (Rect(2, 2, 4, 3),), (net,))
+    view = TimeExpandedView(Problem("tri", 7, 7, (sub,), 20), sub)
+    res = Reservations(view)
+    first = AStarRouter()(view, res, 0, (0, 0), 0, Goal((3, 5)), 20)
+    res.reserve(0, first)
+    goal = Goal((3, 5), follow=tuple(first))
+    p = AntRouter(seed=0)(view, res, 1, (6, 0), 0, goal, 20)
+    q = AStarRouter()(view, res, 1, (6, 0), 0, goal, 20)
+    assert p is not None and len(p) == len(q)
+
+
+def test_optimal_flag_follows_tight():
+    assert AntRouter().optimal
+    assert not AntRouter(tight=False).optimal
+    assert not AntRouter(lookahead=False).optimal
