@@ -98,12 +98,13 @@ def edge_weights(
 _TABLES: dict = {}
 
 
-def _tables(env: Environment, n_ants: int) -> np.ndarray:
+def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray]:
     """The walk's static tables for ``env`` and ``n_ants`` ants (cached for the last few).
 
     States are ``cell * 9 + label`` (label 0 = no previous move, else move ``k + 1``), plus
     the parked state ``Z = n_cells * 9`` of ants that are done. Row ``s`` of the returned
-    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]``. ``nxt[s, k]`` is the state
+    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]`` (the second table returned is
+    ``tabu[:, :8]``). ``nxt[s, k]`` is the state
     after move ``k`` from state ``s``: ``GOAL = Z + 1`` into the goal, ``DEAD = Z + 2`` for
     the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``. ``tabu[s]`` holds the
     offsets into the per-walk ``free`` array (layout ``cell * n_ants + ant``, ant added at
@@ -112,7 +113,7 @@ def _tables(env: Environment, n_ants: int) -> np.ndarray:
     key = (id(env), n_ants)
     hit = _TABLES.get(key)
     if hit is not None and hit[0] is env:
-        return hit[1]
+        return hit[1:]
     n, a = env.n_cells, n_ants
     z = n * 9
     nbr = env.nbr
@@ -132,8 +133,9 @@ def _tables(env: Environment, n_ants: int) -> np.ndarray:
     table = np.concatenate([tabu, nxt], axis=1)  # one gather serves both
     if len(_TABLES) >= 8:
         _TABLES.clear()
-    _TABLES[key] = (env, table)
-    return table
+    tabu8 = np.ascontiguousarray(tabu[:, :8])  # for the backtracking scans
+    _TABLES[key] = (env, table, tabu8)
+    return table, tabu8
 
 
 def walk(
@@ -179,7 +181,8 @@ def walk(
     z = n * 9
     goal_state_base = env.flat(env.goal) * 9 + 1  # state of the goal after move k: + k
     start = env.flat(env.start)
-    table = _tables(env, na)
+    tables = _tables(env, na)
+    table = tables[0]
     weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
     if not heading_dependent:
         weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
@@ -238,6 +241,7 @@ def walk(
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
     draws = np.empty((0, na))
     greedy = None
+    maxred = np.maximum.reduce
     steps = 0
     while n_alive and steps < limit:
         t = steps % chunk
@@ -253,7 +257,7 @@ def walk(
         free[own] = 0.0  # the ant's own cell joins its tabu list
         free.take(tb, None, mask, "clip")
         w *= mask8
-        w.cumsum(1, None, cum)
+        np.add.accumulate(w, 1, None, cum)  # cumsum, without its wrapper overhead
         np.multiply(draws[t], total, out=u)
         # roulette: k = number of cumulative weights <= u < total, so w[k] > 0; an ant with
         # no allowed move has total 0 and gets k = 8, the dead-end pseudo-move
@@ -269,9 +273,9 @@ def walk(
             _local_update(tau, weights, eta, ph, kk, z, alpha, *local_update)
         if bounded:
             plen += cost9[kk]
-        if new.max() > z or (bounded and plen.max() > bound):
+        if maxred(new) > z or (bounded and maxred(plen) > bound):  # about every other step
             n_alive -= _events(
-                new, kk, at, base, states, depth, arrived, trapped, alive, free, table,
+                new, kk, at, base, states, depth, arrived, trapped, alive, free, tables,
                 plen, prefix, bound, z, goal_state_base, trap == "backtrack",
             )
         sflat[at] = new
@@ -306,11 +310,13 @@ def _events(
     Usually one or two ants per step, so they are handled one by one with scalar indexing.
     """
     sflat = states.reshape(-1)
+    width = states.shape[1]
+    tabu8 = table[1]
     stopped = 0
     if prefix is not None:
-        ants = np.flatnonzero((new > z) | ((plen > bound) & (new < z)))
+        ants = ((new > z) | ((plen > bound) & (new < z))).nonzero()[0]
     else:
-        ants = np.flatnonzero(new > z)
+        ants = (new > z).nonzero()[0]
     for a in ants.tolist():
         s = int(new[a])
         if s == z + 1:  # arrived: record the goal state here, then park the ant
@@ -318,17 +324,18 @@ def _events(
             at[a] += 1
         elif s == z + 2:  # no allowed move
             trapped[a] = True
-            d = int(at[a] - base[a])
             if backtrack:
-                # the deepest cell of the path (the stack) with an open neighbour; usually
-                # the previous one, so look back one cell at a time
-                stack = states[a]
-                j = d - 2
-                while j >= 0 and not free[table[stack[j], :8] + a].any():
-                    j -= 1
-                if j >= 0:  # resume from depth j: its state is rewritten, the next goes after
+                # the deepest cell of the path (the stack, less its dead-end top) with an open
+                # neighbour, by one gather over the stack (ufuncs: no Python-level wrappers)
+                b0 = a * width
+                stack = sflat[b0:int(at[a]) - 1]
+                rows = tabu8.take(stack, 0)
+                rows += a
+                nz = np.add.reduce(free.take(rows), 1).nonzero()[0]
+                if nz.size:  # resume from depth j: its state is rewritten, the next goes after
+                    j = int(nz[-1])
                     new[a] = stack[j]
-                    at[a] = base[a] + j
+                    at[a] = b0 + j
                     if prefix is not None:
                         plen[a] = prefix[a, j]
                     continue
