@@ -326,14 +326,20 @@ def _events(
             trapped[a] = True
             if backtrack:
                 # the deepest cell of the path (the stack, less its dead-end top) with an open
-                # neighbour, by one gather over the stack (ufuncs: no Python-level wrappers)
+                # neighbour: usually one of the last few, so look there first, then at the rest
                 b0 = a * width
-                stack = sflat[b0:int(at[a]) - 1]
-                rows = tabu8.take(stack, 0)
-                rows += a
-                nz = np.add.reduce(free.take(rows), 1).nonzero()[0]
-                if nz.size:  # resume from depth j: its state is rewritten, the next goes after
-                    j = int(nz[-1])
+                top = int(at[a]) - 1 - b0
+                stack = sflat[b0:b0 + top]
+                j = -1
+                for lo, hi in ((max(top - 4, 0), top), (0, max(top - 4, 0))):
+                    if hi > lo:
+                        rows = tabu8.take(stack[lo:hi], 0, None, "clip")
+                        rows += a
+                        nz = free.take(rows.reshape(-1), None, None, "clip").nonzero()[0]
+                        if nz.size:  # open (cell, move) pairs; the deepest cell is the last
+                            j = lo + int(nz[-1]) // 8
+                            break
+                if j >= 0:  # resume from depth j: its state is rewritten, the next goes after
                     new[a] = stack[j]
                     at[a] = b0 + j
                     if prefix is not None:
