@@ -114,6 +114,31 @@ def _distinct(subs: list[dict], key: str = "cellset") -> int:
     return len({tuple(c) for s in subs for c in s[key]})
 
 
+def cached_cpsat(problem, record: dict) -> list[dict]:
+    """CP-SAT figures from a ``benchmarks/cpsat_optimum.py`` record (wall s, both stages)."""
+    out = []
+    for r in record["subproblems"]:
+        sub = problem.subproblem(r["index"])
+        pins = {c for n in sub.nets for c in (*n.sources, n.sink)}
+        cells = [tuple(c) for c in r.get("cellset") or []]
+        out.append(
+            {
+                "index": r["index"],
+                "status": r["status"],
+                "routed": r["routed"],
+                "T": r["T"] if r["routed"] else None,
+                "bound": r["bound"],
+                "cells": r.get("cells"),
+                "cellset": sorted(cells),
+                "pinset": sorted(set(cells) | pins) if r["routed"] else [],
+                "cpu": (r.get("wall") or 0.0) + (r.get("cells_wall") or 0.0),
+                "violations": r.get("violations", []),
+                "lb": r["lb"],
+            }
+        )
+    return out
+
+
 def _pct(a: float, b: float) -> str:
     return "-" if not b else f"{100.0 * (a - b) / b:+.1f}%"
 
@@ -231,17 +256,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
+    ap.add_argument(
+        "--cpsat-results",
+        default=str(HERE / "results" / "cpsat_optimum.json"),
+        help="reuse CP-SAT figures written by benchmarks/cpsat_optimum.py ('' to solve here)",
+    )
     args = ap.parse_args(argv)
     names: list[str] = []
     for item in args.only:
         names += GROUPS.get(item, [item])
     peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
-    print(f"# seed {args.seed}; CP-SAT limit {args.cpsat_limit}s per subproblem; {machine()}")
+    cache = {}
+    if args.cpsat_results and Path(args.cpsat_results).exists():
+        cache = json.loads(Path(args.cpsat_results).read_text())["runs"]
+    where = f"CP-SAT from {args.cpsat_results}" if cache else f"CP-SAT limit {args.cpsat_limit}s"
+    print(f"# seed {args.seed}; {where}; {machine()}")
     rows, raw = [], {}
     for name in names:
         problem = load_problem(name)
         runs = {r: run_router(problem, r, args.seed) for r in ROUTERS}
-        opt = run_cpsat(problem, runs["astar"]["sol"], args.cpsat_limit, args.seed)
+        if name in cache:
+            opt = cached_cpsat(problem, cache[name])
+        else:
+            opt = run_cpsat(problem, runs["astar"]["sol"], args.cpsat_limit, args.seed)
         mine = summarize(name, runs, opt, peers)
         rows += mine
         raw[name] = {
@@ -251,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         for r in mine:
             print(" ".join(f"{c}={r.get(c, '')}" for c in COLUMNS), flush=True)
     table = markdown(rows)
-    header = f"seed {args.seed}, CP-SAT limit {args.cpsat_limit} s per subproblem, {machine()}"
+    header = f"seed {args.seed}, {where}, {machine()}"
     print("\n" + table)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
