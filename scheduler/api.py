@@ -37,7 +37,7 @@ SCHEDULER_PARAMS = (
 """Keyword arguments that go to :class:`~scheduler.prioritized.PrioritizedScheduler`; the
 other ``router_params`` go to the per-droplet router (or to CP-SAT's ``solve_subproblem``)."""
 
-DEFAULT_TIME_LIMIT = {"astar": 4.5, "iaca": 30.0, "cpsat": 10.0}
+DEFAULT_TIME_LIMIT = {"astar": 4.5, "iaca": 4.5, "cpsat": 10.0}
 """Seconds per subproblem when ``time_limit`` is None."""
 
 
