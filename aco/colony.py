@@ -98,13 +98,14 @@ def edge_weights(
 _TABLES: dict = {}
 
 
-def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray]:
+def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The walk's static tables for ``env`` and ``n_ants`` ants (cached for the last few).
 
     States are ``cell * 9 + label`` (label 0 = no previous move, else move ``k + 1``), plus
     the parked state ``Z = n_cells * 9`` of ants that are done. Row ``s`` of the returned
-    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]`` (the second table returned is
-    ``tabu[:, :8]``). ``nxt[s, k]`` is the state
+    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]``; the second table returned is
+    ``tabu[:, :8]``, the third the least number of moves from each state's cell to the goal
+    (-1 for Z). ``nxt[s, k]`` is the state
     after move ``k`` from state ``s``: ``GOAL = Z + 1`` into the goal, ``DEAD = Z + 2`` for
     the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``. ``tabu[s]`` holds the
     offsets into the per-walk ``free`` array (layout ``cell * n_ants + ant``, ant added at
@@ -134,8 +135,32 @@ def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray]:
     if len(_TABLES) >= 8:
         _TABLES.clear()
     tabu8 = np.ascontiguousarray(tabu[:, :8])  # for the backtracking scans
-    _TABLES[key] = (env, table, tabu8)
-    return table, tabu8
+    togo = np.append(np.repeat(moves_to_goal(env), 9), -1)  # parked ants: never doomed
+    _TABLES[key] = (env, table, tabu8, togo)
+    return table, tabu8, togo
+
+
+def moves_to_goal(env: Environment) -> np.ndarray:
+    """The least number of moves from each cell to the goal (breadth-first search over the
+    reversed move graph); ``n_cells`` (more than any path has) where the goal is unreachable."""
+    n = env.n_cells
+    dist = np.full(n, n, dtype=np.int64)
+    goal = env.flat(env.goal)
+    dist[goal] = 0
+    seen = np.zeros(n + 1, dtype=bool)
+    seen[goal] = True
+    frontier = np.zeros(n + 1, dtype=bool)
+    frontier[goal] = True
+    level = 0
+    while True:
+        level += 1
+        reach = frontier[env.nbr].any(axis=1) & ~seen[:n]
+        if not reach.any():
+            return dist
+        dist[reach] = level
+        seen[:n] |= reach
+        frontier[:] = False
+        frontier[:n] = reach
 
 
 def walk(
@@ -182,7 +207,7 @@ def walk(
     goal_state_base = env.flat(env.goal) * 9 + 1  # state of the goal after move k: + k
     start = env.flat(env.start)
     tables = _tables(env, na)
-    table = tables[0]
+    table, togo = tables[0], tables[2]
     weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
     if not heading_dependent:
         weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
@@ -283,6 +308,16 @@ def walk(
             pflat[at] = plen
         at += 1
         ph, new = new, ph
+        if steps % 8 == 0 and steps < limit:
+            # ants that cannot reach the goal in the steps left will be abandoned anyway:
+            # stop them now (the other ants' draws do not depend on who is walking)
+            doomed = (togo.take(ph) > limit - steps).nonzero()[0]
+            if doomed.size:
+                depth[doomed] = at[doomed] - base[doomed]
+                alive[doomed] = False
+                ph[doomed] = z
+                plen[doomed] = -np.inf
+                n_alive -= int(doomed.size)
     live = np.flatnonzero(alive)  # ants out of steps: abandoned, their partial paths kept
     depth[live] = at[live] - base[live]
     cells, moves = np.divmod(states, 9)
