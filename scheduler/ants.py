@@ -22,6 +22,10 @@ cycle), so one numpy operation moves the whole colony one cycle.
   proof that no route exists by the deadline. The bound starts as a window above the lower
   bound ``t0 + d(start)``, widened while the sweep finds no way through, and then shrinks
   to the best arrival found. The sweep never chooses a move; the ants do.
+* ``tight`` (default): the window is cut to the earliest cycle any walk over open states
+  reaches the goal (a forward sweep), so the lookahead keeps every ant on states of
+  earliest-arrival routes; ``greedy_stop`` (default) lets the greedy ant walk alone first
+  and ends the call when it reaches that bound, which with ``tight`` it always does.
 * One iteration ends when its first ants arrive (later ones cannot beat them); the best of
   those by (arrival, cells no other route uses, turns) is kept. Deposit ``Q / (x L + y T)``
   (eqs. 8-9), ``L`` the cycles used and ``T`` the turns; evaporation ``rho``; MMAS clamp
@@ -135,6 +139,11 @@ class AntRouter:
     * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
       cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
     * ``lookahead`` [True]: walk only on co-reachable states (module doc).
+    * ``tight`` [True]: shrink the window to the earliest cycle at which a walk over open
+      states reaches the goal (a forward sweep); with the lookahead every ant then arrives
+      there, so arrivals are the earliest and the router declares itself ``optimal``.
+    * ``greedy_stop`` [True]: the greedy ant walks alone first (a scalar walk); if it reaches
+      the lower bound (with ``tight``: always) the call ends without the stochastic ants.
     * ``patience`` [3]: stop after this many iterations without a better route;
       ``time_budget`` [1.0]: seconds per call; ``seed`` [0] (None: not reproducible).
 
