@@ -266,7 +266,11 @@ def walk(
     shrink = 1.0 - 1e-12  # keeps the roulette draw strictly below the total (see below)
     draws = np.empty((0, na))
     greedy = None
-    maxred = np.maximum.reduce
+    # bound methods and ufuncs: a step is short enough for attribute lookups to show
+    maxred, accumulate = np.maximum.reduce, np.add.accumulate
+    multiply, less_equal, popcount, add = np.multiply, np.less_equal, np.bitwise_count, np.add
+    take_w, take_row, take_free, take_next = weights.take, table.take, free.take, row_flat.take
+    backtrack = trap == "backtrack"
     steps = 0
     while n_alive and steps < limit:
         t = steps % chunk
@@ -276,24 +280,24 @@ def walk(
             if q0 > 0.0:
                 greedy = rng.random((chunk, na)) < q0
         steps += 1
-        weights.take(ph, 0, w, "clip")
-        table.take(ph, 0, row, "clip")
+        take_w(ph, 0, w, "clip")
+        take_row(ph, 0, row, "clip")
         tb += lane_col
         free[own] = 0.0  # the ant's own cell joins its tabu list
-        free.take(tb, None, mask, "clip")
+        take_free(tb, None, mask, "clip")
         w *= mask8
-        np.add.accumulate(w, 1, None, cum)  # cumsum, without its wrapper overhead
-        np.multiply(draws[t], total, out=u)
+        accumulate(w, 1, None, cum)  # the cumulative weights (cumsum has a Python wrapper)
+        multiply(draws[t], total, u)
         # roulette: k = number of cumulative weights <= u < total, so w[k] > 0; an ant with
         # no allowed move has total 0 and gets k = 8, the dead-end pseudo-move
-        np.less_equal(cum, u_col, out=le)
-        np.bitwise_count(le64, out=kb)
+        less_equal(cum, u_col, le)
+        popcount(le64, kb)
         if greedy is not None:
             kk = np.where(greedy[t] & (total > 0.0), w.argmax(axis=1), k)
         else:
             kk = k
-        np.add(lane_nxt, kk, out=idx)
-        row_flat.take(idx, None, new, "clip")
+        add(lane_nxt, kk, idx)
+        take_next(idx, None, new, "clip")
         if local_update is not None:
             _local_update(tau, weights, eta, ph, kk, z, alpha, *local_update)
         if bounded:
@@ -301,7 +305,7 @@ def walk(
         if maxred(new) > z or (bounded and maxred(plen) > bound):  # about every other step
             n_alive -= _events(
                 new, kk, at, base, states, depth, arrived, trapped, alive, free, tables,
-                plen, prefix, bound, z, goal_state_base, trap == "backtrack",
+                plen, prefix, bound, z, goal_state_base, backtrack,
             )
         sflat[at] = new
         if bounded:
