@@ -610,29 +610,33 @@ class _Colony:
         within the colony's window (a forward sweep, one dilation per cycle); None if none
         does within it, -1 if none ever can (the reachable set died out or stopped changing
         after the reservations' and the mate's last cycle)."""
-        open_, block_open, inside = self.open, self.block_open, self.inside
+        # Bit-parallel: a cycle's states as one Python int (bit i = flat cell i), so a
+        # dilation is five shifts and ors; the padded border is never open, so nothing wraps.
         h2 = self.h2
-
-        def dilate(x: np.ndarray) -> np.ndarray:
-            out = x.copy()
-            out[:-h2] |= x[h2:]
-            out[h2:] |= x[:-h2]
-            out[:-1] |= x[1:]
-            out[1:] |= x[:-1]
-            return out
-
-        cur = np.zeros(self.n_cells, dtype=bool)
-        cur[self.start] = True
-        for s in range(1, open_.shape[0]):
-            nxt = dilate(cur) & open_[s]
-            if block_open is not None:
-                # Inside its start block a droplet may step to a free or a block cell.
-                nxt |= dilate(cur & inside) & block_open[s]
-            if self.goal_open[s] and nxt[self.target[s]]:
+        pk = np.packbits(self.open, axis=1, bitorder="little")
+        bk = None
+        if self.block_open is not None:
+            bk = np.packbits(self.block_open, axis=1, bitorder="little")
+            ins = int.from_bytes(np.packbits(self.inside, bitorder="little").tobytes(), "little")
+        goal_open = self.goal_open.tolist()
+        target = self.target.tolist()
+        cur = 1 << self.start
+        for s in range(1, pk.shape[0]):
+            nxt = (cur | cur << h2 | cur >> h2 | cur << 1 | cur >> 1) & int.from_bytes(
+                pk[s].tobytes(), "little"
+            )
+            if bk is not None:
+                ib = cur & ins
+                if ib:
+                    # Inside its start block a droplet may step to a free or a block cell.
+                    nxt |= (ib | ib << h2 | ib >> h2 | ib << 1 | ib >> 1) & int.from_bytes(
+                        bk[s].tobytes(), "little"
+                    )
+            if goal_open[s] and nxt >> target[s] & 1:
                 return s
-            if not nxt.any():
+            if not nxt:
                 return -1
-            if s > self.static_from and np.array_equal(nxt, cur):
+            if s > self.static_from and nxt == cur:
                 return -1  # a fixed point of cycles that no longer change: never
             cur = nxt
         return None
@@ -661,32 +665,39 @@ class _Colony:
         return open_, block_open
 
     def _coreach(self, steps: int) -> tuple[np.ndarray, np.ndarray | None]:
-        def dilate(x: np.ndarray) -> np.ndarray:
-            # Cells with a move (stall or step) into x; the padded border is never open.
-            h2 = self.h2
-            out = x.copy()
-            out[:-h2] |= x[h2:]
-            out[h2:] |= x[:-h2]
-            out[:-1] |= x[1:]
-            out[1:] |= x[:-1]
-            return out
+        # Bit-parallel as in :meth:`earliest`: one Python int per cycle, unpacked at the end.
+        h2, n = self.h2, self.n_cells
+        nbytes = (n + 7) // 8
 
-        n = self.n_cells
-        co = np.zeros((steps, n), dtype=bool)
-        co_block = None if self.inside is None else np.zeros((steps, n), dtype=bool)
-        nf = np.zeros(n, dtype=bool)  # co-reachable free cells at s + 1
-        nb = nf  # co-reachable start-block cells at s + 1
+        def ints(a: np.ndarray) -> list[int]:
+            pk = np.packbits(a[:steps], axis=1, bitorder="little")
+            return [int.from_bytes(row.tobytes(), "little") for row in pk]
+
+        def unpack(rows: list[int]) -> np.ndarray:
+            raw = b"".join(r.to_bytes(nbytes, "little") for r in rows)
+            flat = np.frombuffer(raw, dtype=np.uint8).reshape(steps, nbytes)
+            return np.unpackbits(flat, axis=1, count=n, bitorder="little").astype(bool)
+
+        opens = ints(self.open)
+        blocks = None if self.inside is None else ints(self.block_open)
+        goal_open = self.goal_open.tolist()
+        target = self.target.tolist()
+        co = [0] * steps
+        co_block = None if blocks is None else [0] * steps
+        nf = nb = 0  # co-reachable free / start-block cells at s + 1
         for s in range(steps - 1, -1, -1):
-            here = self.open[s] & dilate(nf)
-            if self.goal_open[s]:
-                g = self.target[s]
-                here[g] = self.open[s, g]
+            o = opens[s]
+            here = (nf | nf << h2 | nf >> h2 | nf << 1 | nf >> 1) & o
+            if goal_open[s]:
+                g = 1 << target[s]
+                here = here | g if o & g else here & ~g
             co[s] = here
             if co_block is not None:
                 # Inside its start block a droplet may step to a free or a block cell.
-                nb = co_block[s] = self.block_open[s] & dilate(nf | nb)
+                u = nf | nb
+                nb = co_block[s] = (u | u << h2 | u >> h2 | u << 1 | u >> 1) & blocks[s]
             nf = here
-        return co, co_block
+        return unpack(co), None if co_block is None else unpack(co_block)
 
     def _eta_beta(self, hi: np.ndarray, hj: np.ndarray, heading=None) -> np.ndarray:
         """``eta^beta`` (eq. 6) of the moves ``hj`` from ``hi``, after ``heading`` (one per
