@@ -13,6 +13,13 @@ Choices where the paper is silent or ambiguous (each is a constructor option):
   :mod:`aco.heuristics`. ``turn_mode="paper"`` uses ``|N_pi - N_ij|`` as printed (so the
   45 degree turn between labels 8 and 1 scores 1/8, like a sharp turn); ``"circular"`` uses
   the turning angle ``min(d, 8 - d)``.
+* **Direction term** (not a silent choice, an improvement we offer): far from the goal the
+  printed ``phi = d_ig / (d_ij + d_jg)`` is close to 1 for every neighbour (0.96 for a step
+  straight away from a goal 50 cells off), so the turning term decides alone and ants keep
+  their heading. ``direction="power"`` uses ``phi ** d_ig`` (the same ordering, sharpened
+  with the distance: 0.96 ** 50 = 0.13); ``"progress"`` uses ``(1 + (d_ig - d_jg) / d_ij) / 2``,
+  the progress towards the goal per unit of step length mapped to [0, 1] (1 straight at the
+  goal, 0 straight away), whatever the distance. ``"paper"`` (default) is eq. (7) as printed.
 * **First step** (no previous move): gamma = 1 for every move, so only phi and tau decide.
 * **Distances** in phi: Euclidean between cell centres (d_ij = 1 or sqrt 2).
 * **Pheromone** lives on directed edges ``(i, j)`` (the paper's ``tau_ij``);
@@ -47,6 +54,7 @@ from aco.grid import Environment
 from aco.heuristics import TURN_MODES, direction_term, turning_term
 
 DEPOSIT_MODES = ("all", "iteration_best", "best_so_far")
+DIRECTION_MODES = ("paper", "power", "progress")
 PHEROMONE_MODES = ("edge", "cell")
 
 
@@ -55,9 +63,9 @@ class IACA(AntPlanner):
 
     Parameters: ``n_ants`` m = 50, ``n_iterations`` NC_max = 200, ``alpha`` = 1, ``beta`` = 6,
     ``rho`` = 0.1, ``Q`` = 10, ``x`` = 1, ``y`` = 1 (eq. (9)); and the options documented in
-    the module docstring: ``turn_mode``, ``pheromone``, ``tau0``, ``deposit``, ``tau_ratio``,
-    ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``, ``max_steps``,
-    ``prune``.
+    the module docstring: ``turn_mode``, ``direction``, ``pheromone``, ``tau0``, ``deposit``,
+    ``tau_ratio``, ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``,
+    ``max_steps``, ``prune``.
     """
 
     name = "iaca"
@@ -76,6 +84,7 @@ class IACA(AntPlanner):
         x: float = 1.0,
         y: float = 1.0,
         turn_mode: str = "paper",
+        direction: str = "paper",
         pheromone: str = "edge",
         tau0: float = 1.0,
         deposit: str = "all",
@@ -94,11 +103,14 @@ class IACA(AntPlanner):
         )
         if turn_mode not in TURN_MODES:
             raise ValueError(f"turn_mode must be one of {TURN_MODES}, not {turn_mode!r}")
+        if direction not in DIRECTION_MODES:
+            raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
         if pheromone not in PHEROMONE_MODES:
             raise ValueError(f"pheromone must be one of {PHEROMONE_MODES}, not {pheromone!r}")
         if deposit not in DEPOSIT_MODES:
             raise ValueError(f"deposit must be one of {DEPOSIT_MODES}, not {deposit!r}")
         self.turn_mode = turn_mode
+        self.direction = direction
         self.pheromone = pheromone
         self.tau0 = float(tau0)
         self.deposit = deposit
@@ -113,7 +125,13 @@ class IACA(AntPlanner):
         """
         d_ij, d_jg, d_ig = euclid_table(env)
         with np.errstate(invalid="ignore", divide="ignore"):
-            phi = np.nan_to_num(direction_term(d_ig, d_ij, d_jg), nan=0.0)  # (n, 8)
+            if self.direction == "progress":
+                phi = 0.5 * (1.0 + (d_ig - d_jg) / d_ij)
+            else:
+                phi = direction_term(d_ig, d_ij, d_jg)
+                if self.direction == "power":
+                    phi = phi ** np.maximum(d_ig, 1.0)
+            phi = np.nan_to_num(phi, nan=0.0, posinf=0.0, neginf=0.0)  # (n, 8)
         labels = np.arange(1, 9)
         gamma = turning_term(np.arange(9)[:, None], labels[None, :], self.turn_mode)  # (9, 8)
         eta = phi[:, None, :] + gamma[None, :, :]

@@ -122,3 +122,24 @@ def test_iaca_finds_the_straight_line_on_an_empty_map():
     r = IACA(n_ants=20, n_iterations=10).plan(np.zeros((6, 6), dtype=bool), seed=0)
     assert r.path == [(i, i) for i in range(6)]
     assert r.turns == 0 and r.length == pytest.approx(5 * S2)
+
+
+@pytest.mark.parametrize(
+    ("direction", "phi"),
+    [
+        # from (0, 0) east to (0, 1), goal (2, 2): d_ig = 2 sqrt 2, d_ij = 1, d_jg = sqrt 5
+        ("paper", 2 * S2 / (1 + math.sqrt(5))),
+        ("power", (2 * S2 / (1 + math.sqrt(5))) ** (2 * S2)),
+        ("progress", (1 + (2 * S2 - math.sqrt(5)) / 1) / 2),
+    ],
+)
+def test_iaca_direction_variants_by_hand(direction, phi):
+    env = environment(np.zeros((3, 3), dtype=bool))
+    eta = IACA(beta=1.0, direction=direction)._heuristic(env)
+    # row cell 0 * 9 + label 0 (first step: gamma = 1), move k = 2 (east)
+    assert eta[0, 2] == pytest.approx(phi + 1.0)
+    # "progress": straight at the goal (diagonal SE) scores 1, the first step gamma 1 on top
+    if direction == "progress":
+        assert eta[0, 3] == pytest.approx(2.0)
+    with pytest.raises(ValueError):
+        IACA(direction="x")

@@ -36,13 +36,14 @@ def test_all_with_plot_and_options(capsys, tmp_path):
     rc, out, err = run(
         capsys, "plan", "g20_classic_weilei001", "-a", "all", "--json", "--plot", str(png),
         "--turn-mode", "circular", "--corner-cutting", "--seed", "3", "--deposit",
-        "iteration_best", "--prune", *FAST,
+        "iteration_best", "--prune", "--direction", "progress", *FAST,
     )
     assert rc == 0, err
     data = json.loads(out)
     assert KEYS <= set(data) and set(data["algorithms"]) == {"as", "acs", "iaca"}
     assert data["seed"] == 3 and data["params"]["turn_mode"] == "circular"
     assert data["params"]["deposit"] == "iteration_best" and data["params"]["prune"] is True
+    assert data["params"]["direction"] == "progress"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list(tmp_path.iterdir()) == [png]  # no temp file left behind
 

@@ -61,7 +61,8 @@ def _run_all(names, grid, start, goal, reference, args) -> dict:
     results = {}
     for name in names:
         if name == "iaca":
-            planner = IACA(turn_mode=args.turn_mode, deposit=args.deposit, **common)
+            planner = IACA(turn_mode=args.turn_mode, direction=args.direction,
+                           deposit=args.deposit, **common)
             results[name] = planner.plan(grid, start, goal, seed=args.seed)
         elif name == "as":
             planner = AntSystem(heuristic=args.heuristic, **common)
@@ -180,6 +181,9 @@ def register(subparsers) -> None:
     p.add_argument("--turn-mode", choices=("paper", "circular"), default="paper",
                    help="IACA's turn term: |N_pi - N_ij| as printed, or the circular "
                    "angle difference (default paper)")
+    p.add_argument("--direction", choices=("paper", "power", "progress"), default="paper",
+                   help="IACA's direction term: d_ig/(d_ij+d_jg) as printed, that to the power "
+                   "d_ig, or the progress (1 + (d_ig - d_jg)/d_ij)/2 (default paper)")
     p.add_argument("--deposit", choices=("all", "iteration_best", "best_so_far"), default="all",
                    help="IACA: which ants deposit pheromone (default all, as eq. (5))")
     p.add_argument("--prune", action="store_true",
