@@ -17,6 +17,8 @@ goal-distance heuristic of published codes ("goal"); the row names say which. IA
 paper defines it (every arrived ant deposits, eq. (5)) and, as a second row, with only the
 iteration-best ant depositing (the MMAS habit; see ``aco.iaca``), and as a third row with,
 in addition, ants stopped once they can no longer beat the best so far (``prune=True``).
+A last IACA row is labelled "tuned": our improvement, not the paper's algorithm (the progress
+direction term, circular turn labels, iteration-best deposit; see ``aco.iaca``).
 
 Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
 """
@@ -64,6 +66,9 @@ def algorithms(n_iterations: int):
         ("IACA (deposit=iteration_best)", "IACA", IACA(deposit="iteration_best", **common)),
         ("IACA (iteration_best, prune)", "IACA",
          IACA(deposit="iteration_best", prune=True, **common)),
+        # ours, not the paper's: a direction term that still discriminates far from the goal
+        ("IACA (tuned: direction=progress, circular turns, iteration_best)", "IACA",
+         IACA(direction="progress", turn_mode="circular", deposit="iteration_best", **common)),
     ]
 
 
