@@ -1,16 +1,31 @@
 """The vectorised ant walk shared by IACA, AS and ACS, and their common planner skeleton.
 
-All ants of one iteration move together: each step gathers, for every ant still walking,
-the eight candidate cells of its current cell from a neighbour table, masks those in its
-tabu list (cells it has visited) or illegal, weighs the rest by ``tau^alpha * eta^beta``
-(eq. (3)) and draws one by roulette (or, for ACS, greedily with probability ``q0``).
+All ants of one iteration move together. The state of an ant is ``cell * 9 + label`` (the
+label of the move that brought it there, 0 at the start), so a step is a fixed sequence of
+about fifteen numpy calls on preallocated ``(n_ants, 8)`` buffers: gather the ant's row of
+``tau^alpha * eta^beta`` (eq. (3); a per-iteration table indexed by state) and its row of a
+static table (the tabu offsets of its eight neighbours and its next states), mask the
+neighbours in its tabu list (a flat ``free`` array indexed ``cell * n_ants + ant``; illegal
+moves hit an always-zero sentinel block), draw one by roulette (one cumulative sum, one
+comparison with a uniform number scaled by the total, and a popcount of the eight comparison
+bytes), and look its next state up (for ACS, with probability ``q0`` the best move instead).
+Ants that are done are not compacted out: they are parked in a state whose only move leads
+back to itself, so the arrays keep their size and nothing is reallocated. Random numbers
+are drawn for up to 256 steps in one call.
 
 Trapped ants. An ant whose cell has no allowed neighbour is in a dead end. By default
-(``trap="backtrack"``) it steps back to the previous cell of its path; the dead-end cell stays
-in its tabu list, so it never re-enters it. This is a depth-first search, so an ant reaches the
-goal whenever the goal is reachable, and its path (the stack) stays a simple path. With
-``trap="abandon"`` the ant is dropped for the iteration instead (classic AS behaviour). Either
-way the ant is counted in ``trapped`` for that iteration.
+(``trap="backtrack"``) it jumps back, in one step, to the deepest cell of its path that still
+has an open neighbour; the dead-end cells stay in its tabu list, so it never re-enters them.
+This is a depth-first search, so an ant reaches the goal whenever the goal is reachable (and
+its step budget lasts), and its path (the stack) stays a simple path. With ``trap="abandon"``
+the ant is dropped for the iteration instead (classic AS behaviour). Either way the ant is
+counted in ``trapped`` for that iteration. Dead ends, arrivals and the bound are the rare
+cases of a step; they are handled per ant, outside the vectorised part.
+
+Ants that cannot arrive. Every 8 steps, an ant whose cell is more moves from the goal (a
+breadth-first distance, ignoring its tabu list) than the steps left in the budget is stopped:
+it would be abandoned anyway, and since the random numbers are drawn per (step, ant slot),
+the other ants' walks do not change. It is counted as abandoned, not as trapped.
 
 >>> import numpy as np
 >>> from aco.grid import environment
@@ -196,7 +211,12 @@ def walk(
 
     A trapped ant (no allowed move) spends its step jumping back to the deepest cell of its
     path that still has an allowed neighbour, and draws its next move from there in the next
-    step: the same outcome as stepping back cell by cell, in one step.
+    step: the same outcome as stepping back cell by cell, in one step. (Before the speed-up
+    the jump and the next move shared a step.)
+
+    Roulette: the draw is ``u * total`` with ``u`` uniform in ``[0, 1 - 1e-12)`` and the move
+    is the number of cumulative weights ``<= u * total``, the first index whose cumulative
+    weight exceeds the draw, as a classic roulette wheel.
     """
     if trap not in TRAP_MODES:
         raise ValueError(f"trap must be one of {TRAP_MODES}, not {trap!r}")
