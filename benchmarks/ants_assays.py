@@ -6,7 +6,9 @@ latest arrival (where CP-SAT proves one), the summed latest arrival against the 
 optimum, used cells, wall time and, for the ants, how often a call failed (returned None)
 or stopped at the lower bound. ``--per-droplet`` also runs A* beside the ants on every
 per-droplet call (same state) and counts how often the ants' arrival is A*'s earliest one.
-``--suite`` times Suite I/II files (the issue's < 5 s per case target).
+``--suite`` times Suite I/II files (the issue's < 5 s per case target); ``--suite-table suite1
+suite2`` prints one row per case: IACA routed / latest T / CPU s, A* (unless ``--no-astar``),
+the peer's best and the CP-SAT optimum or bound from ``--optima``.
 
 CP-SAT optima are cached in a JSON file (``--cache``), computed once with ``--cpsat-limit``.
 
