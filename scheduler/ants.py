@@ -176,6 +176,7 @@ class AntRouter:
         lookahead: bool = True,
         tight: bool = True,
         greedy_stop: bool = True,
+        refine: bool = False,
         patience: int = 3,
         time_budget: float = 1.0,
         seed: int | None = 0,
@@ -210,6 +211,7 @@ class AntRouter:
         self.lookahead = bool(lookahead)
         self.tight = bool(tight)
         self.greedy_stop = bool(greedy_stop)
+        self.refine = bool(refine)
         self.patience = int(patience)
         self.time_budget = float(time_budget)
         self.seed = seed
@@ -244,7 +246,7 @@ class AntRouter:
         names = (
             "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
             "stall_heuristic reuse "
-            "max_visits max_wait tau_ratio greedy_ant lookahead tight greedy_stop patience "
+            "max_visits max_wait tau_ratio greedy_ant lookahead tight greedy_stop refine patience "
             "time_budget seed"
         ).split()
         return {n: getattr(self, n) for n in names}
@@ -421,8 +423,10 @@ class AntRouter:
                     greedy_key = (t0 + moves.shape[0], int(_new_cells(paths, known)[0]),
                                   int(_turns(moves)[0]))
                     best = (greedy_key, paths[:, 0].copy())
-                    self.stats.lower_bound_hits += 1
-                    break
+                    if not self.refine or greedy_key[1] == 0:
+                        self.stats.lower_bound_hits += 1
+                        break
+                    # refine: one colony iteration looks for fewer new cells (then stops).
             walked = col.walk(bound, tau, rng, greedy)
             improved = False
             if walked is not None:
