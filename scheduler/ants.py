@@ -144,6 +144,8 @@ class AntRouter:
       there, so arrivals are the earliest and the router declares itself ``optimal``.
     * ``greedy_stop`` [True]: the greedy ant walks alone first (a scalar walk); if it reaches
       the lower bound (with ``tight``: always) the call ends without the stochastic ants.
+    * ``refine`` [False]: after such a stop, one colony iteration when the greedy route adds
+      new cells (fewer used cells, more time per call).
     * ``patience`` [3]: stop after this many iterations without a better route;
       ``time_budget`` [1.0]: seconds per call; ``seed`` [0] (None: not reproducible).
 

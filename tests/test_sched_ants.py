@@ -225,13 +225,14 @@ def test_complete_only_with_lookahead_and_no_limits():
 
 
 @settings(max_examples=15, deadline=None)
-@given(chips(), st.booleans())
-def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop):
+@given(chips(), st.booleans(), st.booleans())
+def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop, refine):
     """With ``tight`` every route arrives at A*'s earliest arrival (around held routes)."""
     sub = problem.subproblems[0]
     view = TimeExpandedView(problem, sub)
     res = Reservations(view)
-    ants, exact = AntRouter(seed=1, greedy_stop=greedy_stop), AStarRouter()
+    ants = AntRouter(seed=1, greedy_stop=greedy_stop, refine=refine)
+    exact = AStarRouter()
     for d, drop in enumerate(view.droplets):
         p = ants(view, res, d, drop.source, 0, Goal(drop.sink), 30)
         q = exact(view, res, d, drop.source, 0, Goal(drop.sink), 30)
