@@ -24,8 +24,10 @@ cycle), so one numpy operation moves the whole colony one cycle.
   to the best arrival found. The sweep never chooses a move; the ants do.
 * ``tight`` (default): the window is cut to the earliest cycle any walk over open states
   reaches the goal (a forward sweep), so the lookahead keeps every ant on states of
-  earliest-arrival routes; ``greedy_stop`` (default) lets the greedy ant walk alone first
-  and ends the call when it reaches that bound, which with ``tight`` it always does.
+  earliest-arrival routes. ``greedy_stop`` (off by default) would let the greedy ant walk
+  alone first and end the call when it reaches that bound, which with ``tight`` it always
+  does: faster, but then no stochastic ant and no pheromone ever run, so it is off by
+  default (the colony gives fewer used cells; measured in docs/ants.md).
 * One iteration ends when its first ants arrive (later ones cannot beat them); the best of
   those by (arrival, cells no other route uses, turns) is kept. Deposit ``Q / (x L + y T)``
   (eqs. 8-9), ``L`` the cycles used and ``T`` the turns; evaporation ``rho``; MMAS clamp
@@ -142,7 +144,7 @@ class AntRouter:
     * ``tight`` [True]: shrink the window to the earliest cycle at which a walk over open
       states reaches the goal (a forward sweep); with the lookahead every ant then arrives
       there, so arrivals are the earliest and the router declares itself ``optimal``.
-    * ``greedy_stop`` [True]: the greedy ant walks alone first (a scalar walk); if it reaches
+    * ``greedy_stop`` [False]: the greedy ant walks alone first (a scalar walk); if it reaches
       the lower bound (with ``tight``: always) the call ends without the stochastic ants.
     * ``refine`` [False]: after such a stop, one colony iteration when the greedy route adds
       new cells (fewer used cells, more time per call).
@@ -177,7 +179,7 @@ class AntRouter:
         greedy_ant: bool = True,
         lookahead: bool = True,
         tight: bool = True,
-        greedy_stop: bool = True,
+        greedy_stop: bool = False,
         refine: bool = False,
         patience: int = 3,
         time_budget: float = 1.0,
