@@ -86,29 +86,6 @@ def _static_from(ok_arr: np.ndarray) -> int:
     return int(idx[-1]) + 1 if idx.size else 0
 
 
-def _bfs(view: TimeExpandedView, free: list, inblock, target: int) -> list[int]:
-    """Fewest moves to ``target`` over ``free`` flat cells (-1: unreachable)."""
-    nbrs = view.neighbours()
-    dist = [-1] * len(free)
-    if not free[target]:
-        return dist
-    dist[target] = 0
-    frontier = [target]
-    while frontier:
-        nxt = []
-        for v in frontier:
-            dv = dist[v] + 1
-            for u in nbrs[v]:
-                if dist[u] >= 0 or not free[u]:
-                    continue
-                if inblock is not None and inblock[v] and not inblock[u]:
-                    continue
-                dist[u] = dv
-                nxt.append(u)
-        frontier = nxt
-    return dist
-
-
 def _path(parent: dict[int, int], s: int, s0: int, ncell: int, h: int) -> list[Cell]:
     out = []
     while True:
@@ -200,7 +177,7 @@ def astar(
         if not goal_at[t_static]:
             return [far] * ncell
         free = ok_arr[t_static].reshape(-1).tolist()
-        dfin = _bfs(view, free, inblock, gc)
+        dfin = view.bfs(free, inblock, gc)
         return [far if v < 0 else max(v, a) for v, a in zip(dfin, hnear, strict=True)]
 
     hfar = static_h() if t0 >= t_static else None

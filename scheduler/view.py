@@ -112,27 +112,34 @@ class TimeExpandedView:
         ok = self.passable_mask(d).reshape(-1).tolist()
         start = self.start_block(d)
         inblock = start.reshape(-1).tolist() if start is not None else None
-        nbrs = self.neighbours()
         sx, sy = self.droplets[d].sink
-        dist = [-1] * (self.width * h)
-        src = sx * h + sy
-        if ok[src]:
-            dist[src] = 0
-            frontier = [src]
-            while frontier:
-                nxt = []
-                for v in frontier:
-                    dv = dist[v] + 1
-                    for u in nbrs[v]:
-                        # u -> v must be a legal move: no entering the start block from outside.
-                        if dist[u] >= 0 or not ok[u]:
-                            continue
-                        if inblock is not None and inblock[v] and not inblock[u]:
-                            continue
-                        dist[u] = dv
-                        nxt.append(u)
-                frontier = nxt
+        dist = self.bfs(ok, inblock, sx * h + sy)
         self._distances[d] = dist
+        return dist
+
+    def bfs(self, free: list, inblock: list | None, target: int) -> list[int]:
+        """Fewest moves from each flat cell to flat cell ``target`` over the ``free`` cells
+        (``-1``: unreachable); moves out of the start module ``inblock`` are legal, moves
+        into it from outside are not."""
+        nbrs = self.neighbours()
+        dist = [-1] * len(free)
+        if not free[target]:
+            return dist
+        dist[target] = 0
+        frontier = [target]
+        while frontier:
+            nxt = []
+            for v in frontier:
+                dv = dist[v] + 1
+                for u in nbrs[v]:
+                    # u -> v must be a legal move: no entering the start block from outside.
+                    if dist[u] >= 0 or not free[u]:
+                        continue
+                    if inblock is not None and inblock[v] and not inblock[u]:
+                        continue
+                    dist[u] = dv
+                    nxt.append(u)
+            frontier = nxt
         return dist
 
     def neighbours(self) -> list[tuple[int, ...]]:
