@@ -19,6 +19,7 @@ prints the tables with the seed and the machine.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import platform
@@ -52,10 +53,10 @@ def machine() -> str:
     )
 
 
-def run_router(problem, router: str, seed: int) -> dict:
+def run_router(problem, router: str, seed: int, params: dict | None = None) -> dict:
     """Route with ``router``; validate; per-subproblem figures (T None where not routed)."""
     wall = time.perf_counter()
-    sol = route(problem, router=router, seed=seed)
+    sol = route(problem, router=router, seed=seed, **(params or {}))
     wall = time.perf_counter() - wall
     violations = [v for v in validate(problem, sol) if v.rule != "unrouted"]
     subs = []
@@ -222,6 +223,67 @@ def summarize(name: str, runs: dict, opt: list[dict], peers: dict) -> list[dict]
     return rows
 
 
+def suite_summary(group: str, raw: dict, peers: dict) -> list[dict]:
+    """Per router over a suite's files: routed, valid, vs peer, vs optimum, vs lower bound."""
+    names = [n for n in raw if n.startswith(group + "/")]
+    rows = []
+    for router in (*ROUTERS, "cpsat"):
+        routed = valid = peer_ok = peer_n = opt_ok = opt_n = lb_ok = lb_n = 0
+        t_sum, cpu = 0, []
+        for n in names:
+            o = raw[n]["cpsat"][0]
+            if router == "cpsat":
+                s, bad = o, o["violations"]
+            else:
+                s, bad = (
+                    raw[n]["routers"][router]["subs"][0],
+                    raw[n]["routers"][router]["violations"],
+                )
+            cpu.append(s["cpu"])
+            if not s["routed"]:
+                continue
+            routed += 1
+            valid += not bad
+            t_sum += s["T"]
+            best = peers.get(n, {}).get("best_T")
+            if best is not None:
+                peer_n += 1
+                peer_ok += s["T"] <= best
+            if o["routed"] and o["bound"] is not None and o["bound"] >= o["T"]:
+                opt_n += 1
+                opt_ok += s["T"] <= 1.05 * o["T"]
+            else:
+                lb = max(o["lb"] or 0, o["bound"] or 0)
+                lb_n += 1
+                lb_ok += s["T"] <= 1.15 * lb
+        rows.append(
+            {
+                "suite": group,
+                "router": router,
+                "files routed": f"{routed}/{len(names)}",
+                "valid": f"{valid}/{routed}",
+                "sum T": t_sum,
+                "<= peer best": f"{peer_ok}/{peer_n}",
+                "<= opt +5%": f"{opt_ok}/{opt_n}",
+                "<= LB +15% (no opt)": f"{lb_ok}/{lb_n}",
+                "max s per file": f"{max(cpu, default=0):.2f}",
+            }
+        )
+    return rows
+
+
+SUMMARY_COLUMNS = (
+    "suite",
+    "router",
+    "files routed",
+    "valid",
+    "sum T",
+    "<= peer best",
+    "<= opt +5%",
+    "<= LB +15% (no opt)",
+    "max s per file",
+)
+
 COLUMNS = (
     "benchmark",
     "router",
@@ -241,11 +303,11 @@ COLUMNS = (
 )
 
 
-def markdown(rows: list[dict]) -> str:
-    """Rows as a markdown table over :data:`COLUMNS`."""
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+def markdown(rows: list[dict], columns: tuple[str, ...] = COLUMNS) -> str:
+    """Rows as a markdown table over ``columns``."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for r in rows:
-        lines.append("| " + " | ".join(str(r.get(c, "")) for c in COLUMNS) + " |")
+        lines.append("| " + " | ".join(str(r.get(c, "")) for c in columns) + " |")
     return "\n".join(lines)
 
 
@@ -257,24 +319,41 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
     ap.add_argument(
+        "--iaca-params",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="IACA router parameters, e.g. greedy_stop=True (Python literals)",
+    )
+    ap.add_argument("--from-json", help="only re-summarise the suites of a dmfb_tables.json")
+    ap.add_argument(
         "--cpsat-results",
         default=str(HERE / "results" / "cpsat_optimum.json"),
         help="reuse CP-SAT figures written by benchmarks/cpsat_optimum.py ('' to solve here)",
     )
     args = ap.parse_args(argv)
+    peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
+    if args.from_json:
+        raw = json.loads(Path(args.from_json).read_text())["raw"]
+        for group in ("suite1", "suite2"):
+            print(markdown(suite_summary(group, raw, peers), SUMMARY_COLUMNS) + "\n")
+        return 0
     names: list[str] = []
     for item in args.only:
         names += GROUPS.get(item, [item])
-    peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
+    iaca = {k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.iaca_params)}
+    params = {"iaca": iaca}
     cache = {}
     if args.cpsat_results and Path(args.cpsat_results).exists():
         cache = json.loads(Path(args.cpsat_results).read_text())["runs"]
     where = f"CP-SAT from {args.cpsat_results}" if cache else f"CP-SAT limit {args.cpsat_limit}s"
+    if iaca:
+        where += f"; IACA {iaca}"
     print(f"# seed {args.seed}; {where}; {machine()}")
     rows, raw = [], {}
     for name in names:
         problem = load_problem(name)
-        runs = {r: run_router(problem, r, args.seed) for r in ROUTERS}
+        runs = {r: run_router(problem, r, args.seed, params.get(r)) for r in ROUTERS}
         if name in cache:
             opt = cached_cpsat(problem, cache[name])
         else:
@@ -288,6 +367,13 @@ def main(argv: list[str] | None = None) -> int:
         for r in mine:
             print(" ".join(f"{c}={r.get(c, '')}" for c in COLUMNS), flush=True)
     table = markdown(rows)
+    for group in ("suite1", "suite2"):
+        if any(n.startswith(group + "/") for n in raw):
+            table += "\n\n" + markdown(suite_summary(group, raw, peers), SUMMARY_COLUMNS)
+    for record in raw.values():  # the cell lists served the distinct counts; keep files small
+        for x in [*record["cpsat"], *(s for r in record["routers"].values() for s in r["subs"])]:
+            x.pop("cellset", None)
+            x.pop("pinset", None)
     header = f"seed {args.seed}, {where}, {machine()}"
     print("\n" + table)
     out = Path(args.out)
