@@ -105,6 +105,9 @@ def save_figure(fig, path: str | Path, dpi: int = 120) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, format="png")
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; the PNG is for everyone to read
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -31,7 +31,6 @@ import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -39,17 +38,24 @@ from aco.baselines import AntColonySystem, AntSystem
 from aco.exact import fewest_turns_shortest, min_score_path, shortest_path
 from aco.grid import default_endpoints, load_map
 from aco.iaca import IACA
+from dmfb.io import atomic_write_text
 
-MAPS = [("20x20", "g20_classic_weilei001"), ("30x30", "paperlike_30x30"),
-        ("50x50", "paperlike_50x50")]
+MAPS = [
+    ("20x20", "g20_classic_weilei001"),
+    ("30x30", "paperlike_30x30"),
+    ("50x50", "paperlike_50x50"),
+]
 
 # the paper's Table 1 (its own, unpublished maps): optimal L, average L, min iterations, turns
 PAPER = {
-    ("20x20", "AS"): (32.60, 32.76, 81, 6), ("20x20", "ACS"): (32.60, 33.00, 56, 10),
+    ("20x20", "AS"): (32.60, 32.76, 81, 6),
+    ("20x20", "ACS"): (32.60, 33.00, 56, 10),
     ("20x20", "IACA"): (32.60, 32.60, 35, 2),
-    ("30x30", "AS"): (50.80, 51.20, 84, 9), ("30x30", "ACS"): (51.20, 51.55, 65, 17),
+    ("30x30", "AS"): (50.80, 51.20, 84, 9),
+    ("30x30", "ACS"): (51.20, 51.55, 65, 17),
     ("30x30", "IACA"): (49.60, 49.90, 61, 5),
-    ("50x50", "AS"): (93.80, 97.00, 174, 37), ("50x50", "ACS"): (98.60, 100.60, 97, 53),
+    ("50x50", "AS"): (93.80, 97.00, 174, 37),
+    ("50x50", "ACS"): (98.60, 100.60, 97, 53),
     ("50x50", "IACA"): (89.60, 90.20, 113, 4),
 }
 
@@ -64,20 +70,18 @@ def algorithms(n_iterations: int):
         ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
         ("IACA (paper)", "IACA", IACA(**common)),
         ("IACA (deposit=iteration_best)", "IACA", IACA(deposit="iteration_best", **common)),
-        ("IACA (iteration_best, prune)", "IACA",
-         IACA(deposit="iteration_best", prune=True, **common)),
+        (
+            "IACA (iteration_best, prune)",
+            "IACA",
+            IACA(deposit="iteration_best", prune=True, **common),
+        ),
         # ours, not the paper's: a direction term that still discriminates far from the goal
-        ("IACA (tuned: direction=progress, circular turns, iteration_best)", "IACA",
-         IACA(direction="progress", turn_mode="circular", deposit="iteration_best", **common)),
+        (
+            "IACA (tuned: direction=progress, circular turns, iteration_best)",
+            "IACA",
+            IACA(direction="progress", turn_mode="circular", deposit="iteration_best", **common),
+        ),
     ]
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write a text file via a temp file in the same folder and ``os.replace``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
 
 
 def machine() -> str:
@@ -91,8 +95,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    return (
+        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,16 +127,30 @@ def main(argv: list[str] | None = None) -> int:
         ms = min_score_path(grid, start, goal)
         # best of 5 repetitions: the exact searches take milliseconds, noise matters
         t_exact = {}
-        for label, fn in (("A*", shortest_path), ("fewest turns", fewest_turns_shortest),
-                          ("min S", min_score_path)):
+        for label, fn in (
+            ("A*", shortest_path),
+            ("fewest turns", fewest_turns_shortest),
+            ("min S", min_score_path),
+        ):
             t_exact[label] = min(fn(grid, start, goal).elapsed_s for _ in range(5))
-        runs[size] = {"map": name, "exact": {
-            "shortest_length": sp.length, "fewest_turns_of_shortest": ft.turns,
-            "min_score": ms.score, "min_score_length": ms.length, "min_score_turns": ms.turns,
-            "time_ms": {k: v * 1e3 for k, v in t_exact.items()}}, "algorithms": {}}
-        print(f"{size} {name}: L* {sp.length:.2f} (fewest turns {ft.turns}), S* {ms.score:.2f} "
-              f"(L {ms.length:.2f}, T {ms.turns}); exact ms: "
-              + ", ".join(f"{k} {v * 1e3:.1f}" for k, v in t_exact.items()), flush=True)
+        runs[size] = {
+            "map": name,
+            "exact": {
+                "shortest_length": sp.length,
+                "fewest_turns_of_shortest": ft.turns,
+                "min_score": ms.score,
+                "min_score_length": ms.length,
+                "min_score_turns": ms.turns,
+                "time_ms": {k: v * 1e3 for k, v in t_exact.items()},
+            },
+            "algorithms": {},
+        }
+        print(
+            f"{size} {name}: L* {sp.length:.2f} (fewest turns {ft.turns}), S* {ms.score:.2f} "
+            f"(L {ms.length:.2f}, T {ms.turns}); exact ms: "
+            + ", ".join(f"{k} {v * 1e3:.1f}" for k, v in t_exact.items()),
+            flush=True,
+        )
         figure_results = {}
         for row, paper_row, planner in algorithms(args.iterations):
             results = [planner.plan(grid, start, goal, seed=s) for s in seeds]
@@ -141,17 +161,26 @@ def main(argv: list[str] | None = None) -> int:
             times = [r.elapsed_s for r in results]
             entry = {
                 "paper_row": paper_row,
-                "runs": [{"seed": r.seed, "length": r.length if r.path else None,
-                          "turns": r.turns, "score": r.score if r.path else None,
-                          "converged_iteration": r.converged_iteration,
-                          "trapped_ants": r.trapped_ants, "abandoned_ants": r.abandoned_ants,
-                          "elapsed_s": r.elapsed_s} for r in results],
+                "runs": [
+                    {
+                        "seed": r.seed,
+                        "length": r.length if r.path else None,
+                        "turns": r.turns,
+                        "score": r.score if r.path else None,
+                        "converged_iteration": r.converged_iteration,
+                        "trapped_ants": r.trapped_ants,
+                        "abandoned_ants": r.abandoned_ants,
+                        "elapsed_s": r.elapsed_s,
+                    }
+                    for r in results
+                ],
                 "params": {k: v for k, v in planner.get_params().items()},
             }
             runs[size]["algorithms"][row] = entry
             if best is None:
-                rows.append(f"| {size} | {row} | - | - | - | - | - | - | - | "
-                            f"{statistics.mean(times):.2f} |")
+                rows.append(
+                    f"| {size} | {row} | - | - | - | - | - | - | - | {statistics.mean(times):.2f} |"
+                )
                 continue
             scores = [r.score for r in found]
             ants = planner.n_ants * planner.n_iterations
@@ -173,8 +202,9 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_figures:
             from aco.plotting import plan_figure, save_figure
 
-            save_figure(plan_figure(grid, figure_results, f"({size})"),
-                        args.out / f"fig_{size}.png")
+            save_figure(
+                plan_figure(grid, figure_results, f"({size})"), args.out / f"fig_{size}.png"
+            )
     end_machine = machine()
     total = time.perf_counter() - t_all
     header = [
@@ -182,34 +212,40 @@ def main(argv: list[str] | None = None) -> int:
         "| best S | L - L* | S - S* | abandoned ants | s per run |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    paper = ["| map | algorithm | optimal L | average L | min iterations | turns of optimal |",
-             "|---|---|---|---|---|---|"]
-    paper += [f"| {m} | {a} | {v[0]:.2f} | {v[1]:.2f} | {v[2]} | {v[3]} |"
-              for (m, a), v in PAPER.items()]
-    text = "\n".join([
-        "# Table 1, measured",
-        "",
-        f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, beta=6, "
-        "rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, goal "
-        "bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the turns of that "
-        "path; 'min iterations' the least (mean) iteration at which a run first found its final "
-        "best; the 'exact' row gives the shortest length L*, the fewest turns among shortest "
-        "paths and the minimum S* = L + T, and its time in seconds (all three searches). "
-        "'abandoned ants' is the mean share of ant walks that did not reach the goal.",
-        "",
-        *header, *rows,
-        "",
-        f"Machine at start: {start_machine}.  ",
-        f"Machine at end: {end_machine}.  ",
-        f"Total wall time {total:.0f} s.",
-        "",
-        "## The paper's Table 1 (its own maps, which are not published)",
-        "",
-        *paper,
-        "",
-    ])
-    atomic_write(args.out / "table1.md", text)
-    atomic_write(args.out / "table1.json", json.dumps(runs, indent=1, default=str))
+    paper = [
+        "| map | algorithm | optimal L | average L | min iterations | turns of optimal |",
+        "|---|---|---|---|---|---|",
+    ]
+    paper += [
+        f"| {m} | {a} | {v[0]:.2f} | {v[1]:.2f} | {v[2]} | {v[3]} |" for (m, a), v in PAPER.items()
+    ]
+    text = "\n".join(
+        [
+            "# Table 1, measured",
+            "",
+            f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, beta=6, "
+            "rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, goal "
+            "bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the turns of that "
+            "path; 'min iterations' the least (mean) iteration at which a run first found its final "
+            "best; the 'exact' row gives the shortest length L*, the fewest turns among shortest "
+            "paths and the minimum S* = L + T, and its time in seconds (all three searches). "
+            "'abandoned ants' is the mean share of ant walks that did not reach the goal.",
+            "",
+            *header,
+            *rows,
+            "",
+            f"Machine at start: {start_machine}.  ",
+            f"Machine at end: {end_machine}.  ",
+            f"Total wall time {total:.0f} s.",
+            "",
+            "## The paper's Table 1 (its own maps, which are not published)",
+            "",
+            *paper,
+            "",
+        ]
+    )
+    atomic_write_text(args.out / "table1.md", text)
+    atomic_write_text(args.out / "table1.json", json.dumps(runs, indent=1, default=str))
     print(f"wrote {args.out / 'table1.md'} ({total:.0f} s)")
     return 0
 
