@@ -7,7 +7,7 @@ repository root::
     python benchmarks/sched_astar.py --quick    # the four assays only
 
 Prints the seed, the time limit and the machine with the tables. The peer's figures (an
-evolutionary router, ``/work/shared/benchmarks/dmfb/peers.md``) stand beside ours; note that
+evolutionary router, ``../shared/benchmarks/dmfb/peers.md``) stand beside ours; note that
 in its files a droplet leaves the chip at its sink, a looser rule than ours (it stays).
 """
 

@@ -11,7 +11,7 @@ from dmfb.io import bundled_names, bundled_resource, load_problem
 
 pytestmark = pytest.mark.filterwarnings("ignore::dmfb.formats.FormatWarning")
 
-# The table in /work/shared/benchmarks/dmfb/README.md (copied, so the test runs anywhere):
+# The table in ../shared/benchmarks/dmfb/README.md (copied, so the test runs anywhere):
 # bench: (grid, subproblems, nets, max nets per subproblem, 3-pin nets, timing constraint)
 ASSAYS = {
     "in-vitro_1": ("16x16", 11, 28, 5, 6, 20),
@@ -19,7 +19,7 @@ ASSAYS = {
     "protein_1": ("21x21", 64, 181, 6, 8, 20),
     "protein_2": ("13x13", 78, 178, 6, 8, 20),
 }
-SHARED_README = Path("/work/shared/benchmarks/dmfb/README.md")
+SHARED_README = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "dmfb" / "README.md"
 
 
 def _counts(problem):
