@@ -223,11 +223,12 @@ def main(argv: list[str] | None = None) -> int:
         [
             "# Table 1, measured",
             "",
-            f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, beta=6, "
-            "rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, goal "
-            "bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the turns of that "
-            "path; 'min iterations' the least (mean) iteration at which a run first found its final "
-            "best; the 'exact' row gives the shortest length L*, the fewest turns among shortest "
+            f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, "
+            "beta=6, rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, "
+            "goal bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the "
+            "turns of that path; 'min iterations' the least (mean) iteration at which a run "
+            "first found its final best; the 'exact' row gives the shortest length L*, the "
+            "fewest turns among shortest "
             "paths and the minimum S* = L + T, and its time in seconds (all three searches). "
             "'abandoned ants' is the mean share of ant walks that did not reach the goal.",
             "",
