@@ -123,7 +123,7 @@ class AntRouter:
 
     Parameters (defaults in brackets; ``docs/ants.md`` has the measurements behind them):
 
-    * ``ants`` [32], ``iterations`` [12]: colony size and the most iterations per call.
+    * ``ants`` [16], ``iterations`` [12]: colony size and the most iterations per call.
     * ``alpha`` [1], ``beta`` [6], ``rho`` [0.1], ``Q`` [10], ``x`` [1], ``y`` [1]: the paper's
       pheromone/heuristic exponents, evaporation, deposit strength and eq. (9) weights.
     * ``turn_mode`` ['circular']: eq. (7) by turning angle; 'paper' is the formula as printed
@@ -159,7 +159,7 @@ class AntRouter:
 
     def __init__(
         self,
-        ants: int = 32,
+        ants: int = 16,
         iterations: int = 12,
         alpha: float = 1.0,
         beta: float = 6.0,
