@@ -30,7 +30,7 @@ from pathlib import Path
 from dmfb.io import atomic_write_text, bundled_names, load_problem
 from dmfb.metrics import subproblem_metrics
 from dmfb.model import Solution, SubproblemSolution
-from dmfb.validate import validate
+from dmfb.validate import ILLEGAL_RULES, validate
 from scheduler import route
 from scheduler.cpsat import lower_bound, solve_subproblem
 
@@ -58,7 +58,7 @@ def run_router(problem, router: str, seed: int, params: dict | None = None) -> d
     wall = time.perf_counter()
     sol = route(problem, router=router, seed=seed, **(params or {}))
     wall = time.perf_counter() - wall
-    violations = [v for v in validate(problem, sol) if v.rule != "unrouted"]
+    violations = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
     subs = []
     for ss in sol.subproblems:
         m = subproblem_metrics(ss, problem.subproblem(ss.index))
@@ -86,7 +86,8 @@ def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
             problem, sub, time_limit=limit, objective="cells", seed=seed, hint=hint
         )
         one = Solution(problem.name, [ss], router="cpsat")
-        bad = [str(v) for v in validate(problem, one) if v.rule != "unrouted"] if ss.routed else []
+        found = validate(problem, one) if ss.routed else []
+        bad = [str(v) for v in found if v.rule in ILLEGAL_RULES]
         m = subproblem_metrics(ss, sub) if ss.routed else None
         out.append(
             {

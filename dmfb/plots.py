@@ -151,6 +151,20 @@ def _label(net: str, source: Cell, three_pin: bool) -> str:
     return f"{net} from ({source[0]},{source[1]})" if three_pin else net
 
 
+def _legend(ax, title: str, handles=None) -> None:
+    """The droplet legend, outside the array on the right."""
+    extra = {} if handles is None else {"handles": handles}
+    ax.legend(
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize=7,
+        frameon=False,
+        title=title,
+        title_fontsize=7,
+        **extra,
+    )
+
+
 def draw_problem(
     problem: Problem,
     sub_index: int,
@@ -186,14 +200,7 @@ def draw_problem(
             _draw_route(
                 ax, r, colors[i % len(colors)], offs[n], marks, _label(r.net, r.source, three)
             )
-        ax.legend(
-            loc="upper left",
-            bbox_to_anchor=(1.01, 1.0),
-            fontsize=7,
-            frameon=False,
-            title="droplet: arrival",
-            title_fontsize=7,
-        )
+        _legend(ax, "droplet: arrival")
         key = "o source  \u25a0 sink (W waste)\nnumbers: cycle  rings: stalls"
     else:
         from matplotlib.lines import Line2D
@@ -213,15 +220,7 @@ def draw_problem(
             for i, d in enumerate(drops)
         ]
         if handles:
-            ax.legend(
-                handles=handles,
-                loc="upper left",
-                bbox_to_anchor=(1.01, 1.0),
-                fontsize=7,
-                frameon=False,
-                title="droplet: source -> sink",
-                title_fontsize=7,
-            )
+            _legend(ax, "droplet: source -> sink", handles)
         key = "o source  \u25a0 sink (W waste)"
     ax.text(
         1.02,

@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     from dmfb.errors import InputError
     from dmfb.io import load_problem, load_solution
     from dmfb.metrics import benchmark_metrics, format_table
-    from dmfb.validate import validate
+    from dmfb.validate import ILLEGAL_RULES, validate
 
     solution = load_solution(args.solution)
     if args.problem:
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     violations = unrouted = None
     if problem is not None:
         found = validate(problem, solution)
-        violations = [v for v in found if v.rule != "unrouted"]
+        violations = [v for v in found if v.rule in ILLEGAL_RULES]
         unrouted = len(found) - len(violations)
     if args.json:
         doc = metrics.as_dict()
