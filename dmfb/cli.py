@@ -15,7 +15,8 @@ from collections.abc import Sequence
 
 from dmfb.errors import InputError, RoutingError
 
-COMMANDS = ("plan", "info", "validate", "stats", "show", "animate", "export", "route")
+COMMANDS = ("plan", "info", "validate", "stats", "show", "animate", "export", "route", "batch",
+            "report", "view")
 
 
 def build_parser() -> argparse.ArgumentParser:
