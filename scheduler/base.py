@@ -55,7 +55,27 @@ class DropletRouter(Protocol):
     must not enter the droplet's sink before its last entry (a droplet that reaches its sink
     stays there). For a ``follow`` goal the route ends at the merge; the scheduler appends
     the mate's remaining cells.
+
+    Everything the scheduler relies on is declared here:
+
+    * ``name``: the router's short name (``"astar"``, ``"iaca"``);
+    * ``complete``: a None means no route exists by the deadline (so the scheduler need not
+      retry with start stalls);
+    * ``optimal``: every route arrives as early as the reservations allow (so single-droplet
+      routes give the scheduler a lower bound);
+    * ``work``: the work done by all calls so far, in :mod:`scheduler.budget` units
+      (deterministic: the same calls give the same count on any machine);
+    * ``get_params()``: the constructor parameters.
     """
+
+    name: str
+    complete: bool
+    optimal: bool
+    work: int
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style)."""
+        ...
 
     def __call__(
         self,
