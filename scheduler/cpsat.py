@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,9 +25,8 @@ from ortools.sat.python import cp_model
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
 from dmfb.validate import validate_subproblem
+from scheduler.bounds import UNREACHABLE, droplet_distances, lower_bound
 from scheduler.view import STEPS, TimeExpandedView
-
-UNREACHABLE = 1 << 30
 
 STATUS_NAMES = {
     cp_model.OPTIMAL: "optimal",
@@ -39,66 +37,12 @@ STATUS_NAMES = {
 }
 
 
-# ---------------------------------------------------------------------------------------------
-# Distances (ignoring other droplets): the pruning of the occupancy variables and the bound.
-
-
 def _can_step(view: TimeExpandedView, start_block: np.ndarray | None, a: Cell, b: Cell) -> bool:
     """May a droplet move (or stall) from ``a`` to ``b``? Only its own start block is open,
     and only from inside it (the view's passable rule for a droplet leaving its module)."""
     if not view.blocked[b]:
         return True
     return start_block is not None and bool(start_block[b]) and bool(start_block[a])
-
-
-def droplet_distances(view: TimeExpandedView, d: int) -> tuple[np.ndarray, np.ndarray]:
-    """BFS distances of droplet ``d`` from its source and to its sink, ignoring other droplets.
-
-    ``UNREACHABLE`` marks cells it can never use.
-    """
-    drop = view.droplets[d]
-    block = view.start_block(d)
-    w, h = view.width, view.height
-
-    def bfs(start: Cell, forward: bool) -> np.ndarray:
-        dist = np.full((w, h), UNREACHABLE, dtype=np.int64)
-        if not view.in_array(start):
-            return dist
-        if forward and view.blocked[start] and block is None:
-            return dist
-        if not forward and view.blocked[start] and not (block is not None and block[start]):
-            return dist
-        dist[start] = 0
-        queue = deque([start])
-        while queue:
-            a = queue.popleft()
-            for dx, dy in STEPS[1:]:
-                b = (a[0] + dx, a[1] + dy)
-                if not view.in_array(b) or dist[b] != UNREACHABLE:
-                    continue
-                ok = _can_step(view, block, a, b) if forward else _can_step(view, block, b, a)
-                # A start-block cell is passable only as the origin side of a forward step
-                # from the block, so backwards we must also be able to stand on b at all.
-                if not forward and view.blocked[b] and not (block is not None and block[b]):
-                    ok = False
-                if ok:
-                    dist[b] = dist[a] + 1
-                    queue.append(b)
-        return dist
-
-    return bfs(drop.source, True), bfs(drop.sink, False)
-
-
-def lower_bound(problem: Problem, sub: Subproblem) -> int | None:
-    """The largest single-droplet shortest distance (None if some droplet cannot reach its sink)."""
-    view = TimeExpandedView(problem, sub, horizon=0)
-    best = 0
-    for d, drop in enumerate(view.droplets):
-        fwd, _ = droplet_distances(view, d)
-        if not view.in_array(drop.sink) or fwd[drop.sink] >= UNREACHABLE:
-            return None
-        best = max(best, int(fwd[drop.sink]))
-    return best
 
 
 # ---------------------------------------------------------------------------------------------
