@@ -179,7 +179,19 @@ class SubproblemSolution:
     status: str = ""
     """Router verdict, e.g. CP-SAT's optimal / feasible / infeasible / unknown."""
     bound: int | None = None
-    """A proven lower bound on the latest arrival (exact routers; None if not known)."""
+    """A proven lower bound on the latest arrival (the BFS bound, or CP-SAT's where it ran;
+    None if not known)."""
+    work: float = 0.0
+    """The solver's work in reference seconds (deterministic; see ``scheduler.budget``)."""
+
+    @property
+    def gap(self) -> float | None:
+        """``(latest_arrival - bound) / bound`` for a routed subproblem with a bound, else None."""
+        if not self.routed or self.bound is None:
+            return None
+        if self.bound <= 0:
+            return 0.0 if self.latest_arrival <= self.bound else None
+        return (self.latest_arrival - self.bound) / self.bound
 
     @property
     def latest_arrival(self) -> int:

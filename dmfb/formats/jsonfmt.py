@@ -244,9 +244,14 @@ def write_problem_json(problem: Problem) -> str:
     return _dump(problem_to_dict(problem))
 
 
-def solution_to_dict(solution: Solution) -> dict:
-    """The ``dmfb-solution/1`` document of ``solution``."""
-    return {
+def solution_to_dict(solution: Solution, timings: bool = True) -> dict:
+    """The ``dmfb-solution/1`` document of ``solution``.
+
+    ``work`` (deterministic) is always written; the machine-dependent ``cpu_time`` only with
+    ``timings`` (``dmfb route -o`` leaves it out, so the same route gives byte-identical
+    files on any machine).
+    """
+    doc = {
         "format": SOLUTION_FORMAT,
         "problem": solution.problem,
         "router": solution.router,
@@ -255,10 +260,10 @@ def solution_to_dict(solution: Solution) -> dict:
             {
                 "index": s.index,
                 "routed": s.routed,
-                "cpu_time": s.cpu_time,
+                "work": round(s.work, 6),
                 "status": s.status,
                 "reason": s.reason,
-                "bound": getattr(s, "bound", None),
+                "bound": s.bound,
                 "droplets": [
                     {"net": d.net, "source": list(d.source), "sink": list(d.sink),
                      "route": [list(c) for c in d.route]}
@@ -268,6 +273,10 @@ def solution_to_dict(solution: Solution) -> dict:
             for s in solution.subproblems
         ],
     }
+    if timings:
+        for entry, s in zip(doc["subproblems"], solution.subproblems, strict=True):
+            entry["cpu_time"] = s.cpu_time
+    return doc
 
 
 def solution_from_dict(doc: dict) -> Solution:
@@ -295,7 +304,7 @@ def solution_from_dict(doc: dict) -> Solution:
 def _optional(s: dict) -> dict:
     """Fields newer than the model in use are passed only where the model has them."""
     known = SubproblemSolution.__dataclass_fields__
-    return {k: s[k] for k in ("bound",) if k in known and s.get(k) is not None}
+    return {k: s[k] for k in ("bound", "work") if k in known and s.get(k) is not None}
 
 
 def read_solution_json(text: str, *, file: str | None = None) -> Solution:
@@ -306,9 +315,9 @@ def read_solution_json(text: str, *, file: str | None = None) -> Solution:
     return solution_from_dict(_parse(text, "solution", file))
 
 
-def write_solution_json(solution: Solution) -> str:
+def write_solution_json(solution: Solution, timings: bool = True) -> str:
     """The ``dmfb-solution/1`` text of ``solution`` (one droplet route per line)."""
-    return _dump(solution_to_dict(solution))
+    return _dump(solution_to_dict(solution, timings))
 
 
 def _dump(doc: dict) -> str:
