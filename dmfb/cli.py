@@ -1,7 +1,27 @@
 """The ``dmfb`` command line: one subcommand per module in :mod:`dmfb.commands`.
 
 Each command module defines ``register(subparsers)``, which adds its parser and sets
-``func(args) -> int``. Heavy imports (matplotlib, ortools) happen inside ``func``.
+``func(args) -> int``. Heavy imports (matplotlib, ortools) happen inside ``func``. To add a
+command, add its module name to :data:`COMMANDS`.
+
+:func:`main` is the one place that turns outcomes into exit statuses, each with one line on
+stderr (``dmfb CMD: ...``) and never a traceback:
+
+====  ==========================================================================
+0     success (``func`` returned 0)
+1     an honest failure: ``RoutingError``, or ``func`` returned 1 (e.g. invalid solution)
+2     bad input: ``InputError`` (also argparse usage errors and ``MemoryError``)
+70    a bug: any other exception (``DMFB_TRACEBACK=1`` shows its traceback)
+130   Ctrl-C (``KeyboardInterrupt``)
+141   the reader of stdout went away (``BrokenPipeError``)
+143   SIGTERM: while a command runs, SIGTERM raises :class:`dmfb.errors.Terminated`
+      (a ``KeyboardInterrupt``), so ``finally`` blocks and :func:`dmfb.io.atomic_output`
+      clean up and no partial file is left; the CLI prints ``dmfb CMD: interrupted``
+====  ==========================================================================
+
+>>> main(["--version"]) == 0  # doctest: +ELLIPSIS
+dmfb ...
+True
 """
 
 from __future__ import annotations
@@ -9,14 +29,28 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
-from dmfb.errors import InputError, RoutingError
+from dmfb.errors import InputError, RoutingError, Terminated
 
 COMMANDS = ("plan", "info", "validate", "stats", "show", "animate", "export", "route", "batch",
             "report", "view")
+
+
+def version() -> str:
+    """The installed version of the ``dmfb-aco`` package (``"unknown"`` if not installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as _version
+
+    try:
+        return _version("dmfb-aco")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,6 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dmfb",
         description="Droplet routing on digital microfluidic biochips; ant-colony path planning.",
     )
+    parser.add_argument("--version", action="version", version=f"dmfb {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         try:
@@ -37,32 +72,95 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated()
 
-    def one_line(message, category, filename, lineno, file=None, line=None) -> None:
-        print(f"dmfb {args.command}: warning: {message}", file=sys.stderr)
 
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """While inside: SIGTERM raises :class:`Terminated`, Ctrl-C raises ``KeyboardInterrupt``.
+
+    Python's own SIGINT handler is put back for the duration (a library may have replaced
+    it); the previous handlers are restored on exit. Outside the main thread (where signal
+    handlers cannot be set) this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        with warnings.catch_warnings():
-            warnings.showwarning = one_line
-            return int(args.func(args) or 0)
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        signal.signal(signal.SIGINT, old_int)
+
+
+@contextmanager
+def _ignoring_signals() -> Iterator[None]:
+    """While reporting an interrupt, a second one must not add a traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the table in the module docstring)."""
+    command = "dmfb"
+    try:
+        with interruptible():
+            parser = build_parser()
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help, --version, usage errors (argparse: exit 2)
+                return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+            command = f"dmfb {args.command}"
+
+            def one_line(message, category, filename, lineno, file=None, line=None) -> None:
+                print(f"{command}: warning: {message}", file=sys.stderr)
+
+            with warnings.catch_warnings():
+                warnings.showwarning = one_line
+                return int(args.func(args) or 0)
     except InputError as exc:
-        print(f"dmfb {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return 2
     except RoutingError as exc:
-        print(f"dmfb {args.command}: failed: {exc}", file=sys.stderr)
+        print(f"{command}: failed: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"dmfb {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        with _ignoring_signals():
+            print(f"{command}: interrupted", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:
         # The reader (e.g. ``| head``) went away: stop quietly, as Unix tools do.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except MemoryError:
+        print(f"{command}: error: out of memory (the problem is too large for this machine)",
+              file=sys.stderr)
+        return 2
+    except Exception as exc:
+        return _bug(command, exc)
+
+
+def _bug(command: str, exc: BaseException) -> int:
+    """An unexpected exception: one line (a traceback with ``DMFB_TRACEBACK=1``), exit 70."""
+    if os.environ.get("DMFB_TRACEBACK"):
+        import traceback
+
+        traceback.print_exception(exc)
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    print(f"{command}: internal error: {type(exc).__name__}: {text} (a bug: please report "
+          "the command line; DMFB_TRACEBACK=1 shows where)", file=sys.stderr)
+    return 70
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,4 +1,8 @@
-"""Errors that name the file, line or field at fault."""
+"""Errors that name the file, line or field at fault; :class:`Terminated` for SIGTERM.
+
+>>> str(InputError("bad", file="x.json"))
+'x.json: bad'
+"""
 
 from __future__ import annotations
 
@@ -24,3 +28,14 @@ class InputError(ValueError):
 
 class RoutingError(RuntimeError):
     """A router could not produce a solution (timing constraint, time budget, infeasible)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised by the handler :mod:`dmfb.cli` installs, so cleanup runs.
+
+    A subclass of ``KeyboardInterrupt``: code that cleans up on Ctrl-C does so on SIGTERM too.
+    The CLI prints ``dmfb CMD: interrupted`` and exits 143 (130 for Ctrl-C).
+
+    >>> isinstance(Terminated(), KeyboardInterrupt)
+    True
+    """

@@ -2,7 +2,19 @@
 
 ``load_problem`` takes a bundled name (``in-vitro_1``, ``suite1/test_24_24_3``,
 ``suite2/benchmark_7_minsik``, ``examples/entropy_fig1``) or a path, and detects the format
-from the content. Every write is atomic (a temp file in the same folder, then ``os.replace``).
+from the content.
+
+Writing files (use these everywhere, never ``open(path, "w")`` on a user's output path):
+
+* ``check_output_path(path, suffixes=(".png", ".svg"))``: call it *before any work*; raises
+  :class:`~dmfb.errors.InputError` naming the path for a directory, a missing or unwritable
+  folder, an unwritable file or an unsupported extension.
+* ``with atomic_output(path) as tmp: fig.savefig(tmp)``: the one atomic writer. ``tmp`` is
+  a temp file next to the target; it replaces the target only when the block ends normally,
+  and is removed on any exception (``KeyboardInterrupt`` and SIGTERM included: ``dmfb.cli``
+  turns SIGTERM into :class:`~dmfb.errors.Terminated`). Symlinks and special files
+  (``/dev/null``, a FIFO) are written through, not replaced. ``OSError`` -> ``InputError``.
+* ``atomic_write_text(path, text)`` / ``atomic_write_bytes(path, data)``: the same, in one call.
 
 >>> p = load_problem("in-vitro_2")
 >>> p.width, p.height, len(p.subproblems), p.timing_constraint
@@ -15,7 +27,11 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
+import stat
 import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from functools import cache
 from importlib.resources import files
 from importlib.resources.abc import Traversable
@@ -113,35 +129,141 @@ def load_solution(path: str | os.PathLike) -> Solution:
     return read_solution_json(read_text(path), file=os.fspath(path))
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` via a temp file in the same folder and ``os.replace``.
-
-    A crash or error never leaves a partial file at ``path``.
-    """
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError("no such directory for the output file", file=os.fspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _stat(path: str) -> os.stat_result | None:
+    try:
+        return os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError as exc:
+        raise InputError(f"cannot use as output: {exc.strerror}", file=path) from None
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or str(exc) or exc.__class__.__name__
+
+
+def check_output_path(path: str | os.PathLike, suffixes: Sequence[str] | None = None) -> Path:
+    """Check before any work that ``path`` can be written; raise :class:`InputError` if not.
+
+    Refused, naming the path: an empty name, a directory (or a name ending in ``/``), a
+    missing or unwritable folder, an existing file that is not writable, and (when
+    ``suffixes`` is given, e.g. ``(".png", ".svg")``) an extension not in ``suffixes``
+    (compared case-insensitively). Special files (``/dev/null``, a FIFO) and symlinks to
+    writable places pass: :func:`atomic_output` writes through them. Returns ``Path(path)``.
+    """
+    given = os.fspath(path)
+    if not given.strip():
+        raise InputError("empty output file name")
+    real = os.path.realpath(given)
+    st = _stat(real)
+    if given.endswith(("/", os.sep)) or (st is not None and stat.S_ISDIR(st.st_mode)):
+        raise InputError("is a directory, expected a file name", file=given)
+    special = st is not None and not stat.S_ISREG(st.st_mode)
+    if suffixes and not special:
+        suffix = Path(given).suffix.lower()
+        allowed = tuple(s.lower() for s in suffixes)
+        if suffix not in allowed:
+            raise InputError(f"unsupported extension {suffix or '(none)'!r}: use one of "
+                             f"{', '.join(allowed)}", file=given)
+    if st is None:
+        folder = os.path.dirname(real) or "."
+        shown = os.path.dirname(given) or "."
+        if not os.path.isdir(folder):
+            raise InputError(f"no such directory for the output file: {shown}", file=given)
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise InputError(f"cannot write in directory {shown} (permission denied)",
+                             file=given)
+    elif not os.access(real, os.W_OK):
+        raise InputError("the file is not writable (permission denied)", file=given)
+    return Path(given)
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike, *, suffix: str | None = None) -> Iterator[str]:
+    """Yield a temp file name to write; on success it becomes ``path``, on any error it goes.
+
+    The temp file sits in the target's folder (same suffix unless ``suffix`` is given) and
+    replaces the target with ``os.replace`` only after the body returned, so an error, a
+    ``KeyboardInterrupt`` or SIGTERM (which :mod:`dmfb.cli` turns into an exception) never
+    leaves a partial file or a stray temp file, and the old file stays intact. A symlink is
+    followed: its target is replaced, the link stays. A special file (``/dev/null``, a FIFO,
+    a terminal) is written through, never replaced. An existing file keeps its permission
+    bits; a new one gets ``0o666 & ~umask``. ``OSError`` becomes :class:`InputError`.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_output(d / "a.txt") as tmp:
+    ...     _ = pathlib.Path(tmp).write_text("hi")
+    >>> sorted(p.name for p in d.iterdir()), (d / "a.txt").read_text()
+    (['a.txt'], 'hi')
+    """
+    given = os.fspath(path)
+    if not given.strip():
+        raise InputError("empty output file name")
+    real = os.path.realpath(given)
+    st = _stat(real)
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise InputError("is a directory, expected a file name", file=given)
+    special = st is not None and not stat.S_ISREG(st.st_mode)
+    folder = os.path.dirname(real) or "."
+    if not special and not os.path.isdir(folder):
+        raise InputError(f"no such directory for the output file: "
+                         f"{os.path.dirname(given) or '.'}", file=given)
+    name = os.path.basename(real)
+    tail = suffix if suffix is not None else Path(name).suffix
+    tmp: str | None = None
+    try:
+        try:
+            fd, tmp = tempfile.mkstemp(dir=None if special else folder,
+                                       prefix=f".{Path(name).stem}.", suffix=tail)
+            os.close(fd)
+        except OSError as exc:
+            raise InputError(f"cannot write in {os.path.dirname(given) or '.'}: {_why(exc)}",
+                             file=given) from None
+        yield tmp
+        try:
+            if special:
+                with open(tmp, "rb") as src, open(real, "wb") as dst:
+                    shutil.copyfileobj(src, dst)
+            else:
+                fd = os.open(tmp, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                os.chmod(tmp, stat.S_IMODE(st.st_mode) if st is not None
+                         else 0o666 & ~_umask())
+                os.replace(tmp, real)
+                tmp = None
+        except OSError as exc:
+            raise InputError(f"cannot write: {_why(exc)}", file=given) from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` through :func:`atomic_output` (no partial file, ever)."""
+    with atomic_output(path) as tmp:
+        try:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+        except OSError as exc:
+            raise InputError(f"cannot write: {_why(exc)}", file=os.fspath(path)) from None
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` through :func:`atomic_output`."""
+    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def save_solution(solution: Solution, path: str | os.PathLike) -> None:
@@ -155,7 +277,10 @@ def save_problem(problem: Problem, path: str | os.PathLike, format: str = "json"
 
 
 __all__ = [
+    "atomic_output",
+    "atomic_write_bytes",
     "atomic_write_text",
+    "check_output_path",
     "bundled_names",
     "bundled_resource",
     "load_problem",

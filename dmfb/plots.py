@@ -2,7 +2,7 @@
 
 matplotlib is imported here only (the commands import this module lazily) and only through
 its object API with the Agg canvas, so importing it never changes a user's pyplot backend.
-Every file is written atomically (a temp file in the same folder, then ``os.replace``).
+Every file is written through :func:`dmfb.io.atomic_output` (no partial file, ever).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> p = Problem("tiny", 6, 5, (Subproblem(1, (), (Net("a", ((0, 0),), (5, 4)),)),))
@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 
 from matplotlib.animation import PillowWriter
@@ -27,6 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from dmfb.errors import InputError
+from dmfb.io import atomic_output
 from dmfb.model import Cell, DropletRoute, Problem, Solution, Subproblem, SubproblemSolution
 
 _BLOCK_FACE = "#b8b8b8"
@@ -352,31 +351,10 @@ def draw_frame(
     return ax
 
 
-@contextmanager
-def _atomic_target(path: str | os.PathLike) -> Iterator[str]:
-    """A temp path next to ``path`` (same suffix) that replaces ``path`` on success."""
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError("no such directory for the output file", file=os.fspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.stem}.", suffix=target.suffix)
-    os.close(fd)
-    try:
-        yield tmp
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; an image is not
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_figure(ax: Axes, path: str | os.PathLike, *, dpi: int = 120) -> None:
     """Write the figure holding ``ax`` to ``path`` (format from its suffix), atomically."""
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
-    with _atomic_target(path) as tmp:
+    with atomic_output(path) as tmp:
         ax.figure.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
 
 
@@ -439,7 +417,7 @@ def save_animation(
     fig = ax.figure
     frames = [*range(latest + 1), *([latest] * hold)]
     writer = PillowWriter(fps=fps)
-    with _atomic_target(path) as tmp, writer.saving(fig, tmp, dpi):
+    with atomic_output(path, suffix=".gif") as tmp, writer.saving(fig, tmp, dpi):
         for t in frames:
             ax.clear()
             draw_frame(problem, solution, sub_index, t, ax, conflicts=conflicts)

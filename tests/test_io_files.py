@@ -89,7 +89,7 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(InputError, match="cannot write: disk full"):
         atomic_write_text(path, "new\n")
     monkeypatch.undo()
     assert path.read_text() == "old\n" and os.listdir(tmp_path) == ["out.txt"]
