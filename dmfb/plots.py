@@ -40,7 +40,8 @@ def droplet_colors(n: int) -> list[tuple[float, float, float, float]]:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def _subproblem(problem: Problem, index: int) -> Subproblem:
+def subproblem(problem: Problem, index: int) -> Subproblem:
+    """Subproblem ``index`` of ``problem``, or :class:`InputError` naming the problem."""
     try:
         return problem.subproblem(index)
     except KeyError as exc:
@@ -177,7 +178,7 @@ def draw_problem(
     With a solution each droplet's route is a line in its own colour, with its cycle number
     at about ``marks`` points along it and at its arrival; stalls are rings.
     """
-    sub = _subproblem(problem, sub_index)
+    sub = subproblem(problem, sub_index)
     ss = _routes(solution, sub_index)
     drops = sub.droplets()
     if ax is None:
@@ -297,7 +298,7 @@ def draw_frame(
     """
     from dmfb.validate import droplet_label
 
-    sub = _subproblem(problem, sub_index)
+    sub = subproblem(problem, sub_index)
     ss = _routes(solution, sub_index)
     drops = sub.droplets()
     if ax is None:
@@ -405,7 +406,7 @@ def save_animation(
     The last frame is held ``hold`` extra frames; droplets breaking a rule at a cycle get a
     red rim in its frame.
     """
-    sub = _subproblem(problem, sub_index)
+    sub = subproblem(problem, sub_index)
     ss = _routes(solution, sub_index)
     if ss is None or not ss.routed:
         raise InputError(

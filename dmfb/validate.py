@@ -468,3 +468,65 @@ def _check_fluidic(
         )
     out.sort(key=lambda v: (v.cycle, v.rule != "static"))
     return out
+
+
+MISMATCH_RULES = frozenset({
+    "unknown-subproblem", "duplicate-subproblem", "unknown-droplet", "duplicate-droplet",
+    "missing-droplet", "sink-mismatch", "off-array",
+})
+"""Rule kinds that say the solution belongs to another problem (other nets or chip size)."""
+
+
+def check_solution_for(
+    problem: Problem,
+    solution: Solution,
+    *,
+    file: str | None = None,
+    subproblems: Iterable[int] | None = None,
+) -> list[Violation]:
+    """Refuse a solution of another problem; return the illegal moves of a matching one.
+
+    Raises :class:`~dmfb.errors.InputError` (naming ``file``, the solution) when the
+    solution names another problem, routes droplets the problem does not have (or lacks
+    some), or leaves the problem's array (another chip size): drawing or exporting it would
+    be meaningless. Otherwise returns the violations of :data:`ILLEGAL_RULES` in
+    ``subproblems`` (default all), for the caller to warn about (:func:`warn_illegal`).
+
+    >>> from dmfb.model import DropletRoute, Net, Problem, Solution, Subproblem
+    >>> from dmfb.model import SubproblemSolution as SS
+    >>> p = Problem("p", 4, 4, (Subproblem(1, (), (Net("a", ((0, 0),), (2, 0)),)),))
+    >>> jump = Solution("p", [SS(1, True, [DropletRoute("a", (0, 0), (2, 0), [(0, 0), (2, 0)])])])
+    >>> [v.rule for v in check_solution_for(p, jump)]
+    ['move']
+    >>> check_solution_for(p, Solution("q", []), file="s.json")
+    Traceback (most recent call last):
+    dmfb.errors.InputError: s.json: the solution is for problem 'q', not 'p'
+    """
+    from dmfb.errors import InputError
+
+    if solution.problem and problem.name and solution.problem != problem.name:
+        raise InputError(f"the solution is for problem {solution.problem!r}, not "
+                         f"{problem.name!r}", file=file)
+    wanted = None if subproblems is None else set(subproblems)
+    found = validate(problem, solution, wanted)
+    for v in found:
+        if v.rule in MISMATCH_RULES:
+            what = "chip size" if v.rule == "off-array" else "nets"
+            raise InputError(f"does not fit {problem.name} ({problem.width}x{problem.height}, "
+                             f"{what} differ): {v}", file=file)
+    return [v for v in found if v.rule in ILLEGAL_RULES]
+
+
+def warn_illegal(violations: Sequence[Violation]) -> None:
+    """One warning per subproblem with illegal routes: how many, and the first one."""
+    import warnings
+
+    by_sub: dict[int, list[Violation]] = {}
+    for v in violations:
+        by_sub.setdefault(v.subproblem, []).append(v)
+    for k, vs in sorted(by_sub.items()):
+        first = vs[0]
+        when = f" at cycle {first.cycle}" if first.cycle is not None else ""
+        warnings.warn(f"subproblem {k}: the routes break {len(vs)} rule(s), first "
+                      f"{first.rule}{when}: {first.message} ('dmfb validate' lists them)",
+                      stacklevel=2)

@@ -22,8 +22,21 @@ def test_info_json_keys_and_counts(capsys):
         "three_pin_nets": 6, "timing_constraint": 20, "max_nets_per_subproblem": 5}
     assert len(info["per_subproblem"]) == 11 and info["per_subproblem"][0]["nets"] == 3
     assert info["blockages"] == sum(p["blockages"] for p in info["per_subproblem"])
-    # the accepted typo is reported once, on one line
-    assert err == ("dmfb info: warning: in-vitro_1:248: 'BEGIN SIBPROBLEM' read as "
+    assert err == ""  # our bundled copies carry no typos
+
+
+def test_typo_in_a_users_copy_is_read_with_one_warning(tmp_path, capsys):
+    from dmfb.io import bundled_resource
+
+    text = bundled_resource("in-vitro_1").read_text("utf-8").splitlines(keepends=True)
+    assert text[247] == "BEGIN SUBPROBLEM 9\n"
+    text[247] = "BEGIN SIBPROBLEM 9\n"  # the original file's typo
+    copy = tmp_path / "in-vitro_1.in"
+    copy.write_text("".join(text))
+    assert main(["info", str(copy), "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["subproblems"] == 11
+    assert err == (f"dmfb info: warning: {copy}:248: 'BEGIN SIBPROBLEM' read as "
                    "'BEGIN SUBPROBLEM'\n")
 
 
@@ -59,6 +72,11 @@ def test_export_bio(tmp_path, routed, capsys):
     out = tmp_path / "b2.bio"
     assert main(["export", "suite2/benchmark_2_minsik", str(routed), "--subproblem", "1",
                  "--format", "bio", "-o", str(out)]) == 0
+    said = capsys.readouterr()
+    assert said.out.startswith(f"wrote {out} (BioViz .bio: suite2/benchmark_2_minsik subproblem 1")
+    # the fixture's routes jump from source to sink: exported, with one warning
+    assert said.err.count("\n") == 1 and "warning: subproblem 1: the routes break" in said.err
+    assert "first move" in said.err
     text = out.read_text()
     assert text.startswith("# suite2/benchmark_2_minsik subproblem 1\ngrid\n(1,1) (13,13)\nend")
     assert "\nroutes\n1 " in text and text.endswith("end\n")
@@ -72,5 +90,11 @@ def test_export_errors(tmp_path, routed, capsys):
     assert "choose one with --subproblem" in capsys.readouterr().err
     assert main(["export", "in-vitro_1", str(routed), "-k", "4", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "is for 'suite2/benchmark_2_minsik'" in err and "no subproblem 4" in err
+    assert err.endswith(f"dmfb export: error: {routed}: the solution is for problem "
+                        "'suite2/benchmark_2_minsik', not 'in-vitro_1'\n")
+    assert main(["export", "suite2/benchmark_2_minsik", str(routed), "-o", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == f"dmfb export: error: {tmp_path}: is a directory, " \
+        "expected a file name\n"
+    assert main(["export", "suite2/benchmark_2_minsik", str(routed), "-o", "x.png"]) == 2
+    assert "unsupported extension '.png'" in capsys.readouterr().err
     assert not out.exists()

@@ -1,25 +1,45 @@
 """``dmfb animate PROBLEM SOLUTION --subproblem K -o FILE.gif``: one frame per cycle.
 
+The output path, ``--fps`` and ``--dpi`` are checked before anything is loaded; the solution
+must belong to the problem (name, chip size, nets); illegal routes are animated with a
+warning (the droplets at fault get a red rim).
+
 >>> import argparse
 >>> sub = argparse.ArgumentParser().add_subparsers()
 >>> register(sub)
+>>> fps_type("2.5")
+2.5
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import math
+
+from dmfb.commands.show import dpi_type
+
+FPS_RANGE = (0.1, 50.0)
+
+
+def fps_type(text: str) -> float:
+    """``--fps``: a finite number in :data:`FPS_RANGE` (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    lo, hi = FPS_RANGE
+    if not math.isfinite(value) or not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"must be between {lo:g} and {hi:g}, got {text}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
     """Write the GIF of one routed subproblem."""
     from dmfb.errors import InputError
-    from dmfb.io import load_problem, load_solution
+    from dmfb.io import check_output_path, load_problem, load_solution
+    from dmfb.validate import check_solution_for, warn_illegal
 
-    if Path(args.output).suffix.lower() != ".gif":
-        raise InputError("the animation is a GIF: name the output FILE.gif", file=args.output)
-    if args.fps <= 0:
-        raise InputError(f"--fps must be positive, not {args.fps}")
+    check_output_path(args.output, (".gif",))
     problem = load_problem(args.problem)
     solution = load_solution(args.solution)
     k = args.subproblem
@@ -32,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         k = problem.subproblems[0].index
     from dmfb import plots
 
+    plots.subproblem(problem, k)
+    warn_illegal(check_solution_for(problem, solution, file=args.solution, subproblems=[k]))
     frames = plots.save_animation(problem, solution, k, args.output, fps=args.fps, dpi=args.dpi)
     print(f"wrote {args.output} ({frames} frames)")
     return 0
@@ -43,8 +65,8 @@ def register(subparsers) -> None:
         "animate",
         help="GIF of a routed subproblem, one frame per cycle",
         description="Animate one routed subproblem: one frame per cycle, droplets as discs "
-        "with their 3x3 fluidic exclusion zone shaded; droplets breaking a rule get a red "
-        "rim.",
+        "labelled with their net, their 3x3 fluidic exclusion zone shaded, a key beside "
+        "the array; droplets breaking a rule get a red rim.",
     )
     p.add_argument("problem", metavar="PROBLEM", help="bundled benchmark name or file")
     p.add_argument("solution", metavar="SOLUTION", help="dmfb-solution/1 JSON file")
@@ -56,6 +78,7 @@ def register(subparsers) -> None:
         help="1-based; may be left out when the problem has one subproblem",
     )
     p.add_argument("-o", "--output", required=True, metavar="FILE.gif", help="GIF to write")
-    p.add_argument("--fps", type=float, default=2.0, help="frames per second (default 2)")
-    p.add_argument("--dpi", type=int, default=80, help="resolution (default 80)")
+    p.add_argument("--fps", type=fps_type, default=2.0,
+                   help=f"frames per second, {FPS_RANGE[0]:g}..{FPS_RANGE[1]:g} (default 2)")
+    p.add_argument("--dpi", type=dpi_type, default=80, help="resolution, 10..600 (default 80)")
     p.set_defaults(func=run)

@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     from dmfb.errors import InputError
     from dmfb.io import load_problem, load_solution
     from dmfb.metrics import benchmark_metrics, format_table
-    from dmfb.validate import ILLEGAL_RULES, validate
+    from dmfb.validate import check_solution_for, validate, warn_illegal
 
     solution = load_solution(args.solution)
     if args.problem:
@@ -34,12 +34,12 @@ def run(args: argparse.Namespace) -> int:
             problem = None
     else:
         raise InputError("the solution names no problem: give --problem", file=args.solution)
-    metrics = benchmark_metrics(solution, problem)
     violations = unrouted = None
     if problem is not None:
-        found = validate(problem, solution)
-        violations = [v for v in found if v.rule in ILLEGAL_RULES]
-        unrouted = len(found) - len(violations)
+        violations = check_solution_for(problem, solution, file=args.solution)
+        warn_illegal(violations)
+        unrouted = sum(v.rule == "unrouted" for v in validate(problem, solution))
+    metrics = benchmark_metrics(solution, problem)
     if args.json:
         doc = metrics.as_dict()
         doc["violations"] = None if violations is None else len(violations)

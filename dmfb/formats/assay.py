@@ -5,7 +5,7 @@ subproblem ``BEGIN SUBPROBLEM k`` / ``NUMBLOCKS: b`` / ``BLOCK name`` + ``x y rx
 (inclusive) / ``NUMNETS: m`` / ``NET name`` + ``NUMPINS: 2|3`` + ``PIN name`` + ``x y`` /
 ``END SUBPROBLEM k``. The last pin of a net is its sink; pin ``W`` is the waste reservoir.
 Known quirks accepted with a :class:`~dmfb.formats.FormatWarning`: ``BEGIN SIBPROBLEM``
-(in-vitro_1) and ``NUMPIN:`` (protein_1).
+and ``NUMPIN:`` (typos of the published in-vitro_1 and protein_1; our bundled copies are fixed).
 
 >>> text = write_assay(read_assay(EXAMPLE, name="ex"))
 >>> p = read_assay(text, name="ex")
