@@ -32,6 +32,17 @@ cycle), so one numpy operation moves the whole colony one cycle.
   those by (arrival, cells no other route uses, turns) is kept. Deposit ``Q / (x L + y T)``
   (eqs. 8-9), ``L`` the cycles used and ``T`` the turns; evaporation ``rho``; MMAS clamp
   (eq. 10) with ``tau_max = Q / (rho S_best)``.
+* No clock: a call ends at the lower bound, after ``patience`` iterations without a better
+  route, or after the iteration cap, so the same seed gives the same routes under any load.
+
+Work (``router.work``, :mod:`scheduler.budget` units, ~1 us of the reference machine): per
+call 320 (35 when answered from the memo), per lock-step colony step 30 + n_ants / 8, per
+step of the greedy ant alone 9, and one per 500 table cells built (masks, sweeps, distance,
+heuristic and pheromone tables). Fitted by least squares to the per-call CPU time of the
+calls the prioritised scheduler makes on protein_1 and suite1/test_24_24_1 (16, 4 and 64
+ants; greedy_stop on and off) on the project VM (2-core AMD EPYC); ``work / 1e6`` is then
+0.8-1.2x the calls' CPU seconds on protein_1, in-vitro_1, test_12_12_2 and test_24_24_1
+(``benchmarks/ants_droplets.py --calibrate``).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal
@@ -45,8 +56,7 @@ cycle), so one numpy operation moves the whole colony one cycle.
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -64,6 +74,21 @@ DIRECTION_MODES = ("scaled", "paper")
 DISTANCE_MODES = ("free", "parked")
 
 _INF = np.float64(np.inf)
+
+# Work units (scheduler.budget: ~1 us of the reference machine each), calibrated in the
+# module docstring.
+_W_CALL = 320
+"""A call that is not answered from the memo (set-up, seeding, choice of the best ant)."""
+_W_MEMO = 35
+"""A call answered from the memo."""
+_W_STEP = 30
+"""One lock-step colony step (numpy on the whole colony) ..."""
+_ANTS_PER_UNIT = 8
+"""... plus one unit per this many ants."""
+_W_GREEDY = 9
+"""One step of the greedy ant walking alone."""
+_CELLS_PER_UNIT = 500
+"""Table cells built (masks, sweeps, distance and heuristic tables, pheromone) per unit."""
 
 
 def _bfs(free: np.ndarray, target: Cell) -> np.ndarray:
@@ -114,8 +139,14 @@ class AntStats:
     """Calls where the stochastic ants improved on the greedy ant's arrival or found one."""
     cached: int = 0
     """Calls answered from the memo (the same state asked again)."""
-    seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
+    colony_steps: int = 0
+    """Lock-step colony steps (one numpy step moves every ant one cycle)."""
+    greedy_steps: int = 0
+    """Steps of the greedy ant walking alone (``greedy_stop``)."""
+    sweep_cycles: int = 0
+    """Cycles of the forward and backward sweeps (one bit-parallel dilation each)."""
+    cells: int = 0
+    """Cells of the per-call tables built (masks, sweeps, time-to-go maps)."""
 
 
 class AntRouter:
@@ -148,14 +179,17 @@ class AntRouter:
       the lower bound (with ``tight``: always) the call ends without the stochastic ants.
     * ``refine`` [False]: after such a stop, one colony iteration when the greedy route adds
       new cells (fewer used cells, more time per call).
-    * ``patience`` [3]: stop after this many iterations without a better route;
-      ``time_budget`` [1.0]: seconds per call; ``seed`` [0] (None: not reproducible).
+    * ``patience`` [3]: stop after this many iterations without a better route (with the
+      iteration cap, the only bound on a call: no clock is read); ``seed`` [0] (None: not
+      reproducible).
 
     The colony stops early when its best arrival equals the lower bound ``t0 + d(start)``.
     There is no exact fallback: if no ant reaches the goal the router returns None and the
     scheduler's repair loop takes over (``stats.failures`` counts these, ``stats.infeasible``
     those the lookahead proved).
     """
+
+    name = "iaca"
 
     def __init__(
         self,
@@ -182,7 +216,6 @@ class AntRouter:
         greedy_stop: bool = False,
         refine: bool = False,
         patience: int = 3,
-        time_budget: float = 1.0,
         seed: int | None = 0,
     ):
         if pheromone not in PHEROMONE_MODES:
@@ -217,9 +250,10 @@ class AntRouter:
         self.greedy_stop = bool(greedy_stop)
         self.refine = bool(refine)
         self.patience = int(patience)
-        self.time_budget = float(time_budget)
         self.seed = seed
         self.stats = AntStats()
+        self.work = 0
+        """Work of all calls so far, in :mod:`scheduler.budget` units (module doc)."""
         # gamma[prev_label, k]: turning term of move k after heading prev_label (0 = none).
         # gamma[h, k]: turning term of move k after heading h (the last step's move index,
         # 0 = none yet); a stall keeps the heading, so it never turns.
@@ -251,9 +285,26 @@ class AntRouter:
             "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
             "stall_heuristic reuse "
             "max_visits max_wait tau_ratio greedy_ant lookahead tight greedy_stop refine patience "
-            "time_budget seed"
+            "seed"
         ).split()
         return {n: getattr(self, n) for n in names}
+
+    def _counts(self) -> tuple[int, int, int, int]:
+        st = self.stats
+        return (st.colony_steps, st.greedy_steps, st.sweep_cycles, st.cells)
+
+    def _units(self, before: tuple[int, int, int, int]) -> int:
+        """Work units of the counts added since ``before`` (the calibration: module doc)."""
+        steps, greedy, _, cells = (
+            a - b for a, b in zip(self._counts(), before, strict=True)
+        )
+        return (
+            _W_CALL
+            + steps * _W_STEP
+            + steps * self.ants // _ANTS_PER_UNIT
+            + greedy * _W_GREEDY
+            + cells // _CELLS_PER_UNIT
+        )
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
@@ -269,6 +320,7 @@ class AntRouter:
             if len(self._dist_cache) > 512:
                 self._dist_cache.clear()
             dist = _bfs(free, cell)
+            self.stats.cells += 4 * free.size
             self._dist_cache[ck] = dist
         return dist
 
@@ -294,6 +346,7 @@ class AntRouter:
                     break
                 dk = self._distances(view, free, follow[tp])
                 best = np.where(dk <= k, np.minimum(best, k), best)
+                self.stats.cells += dk.size
             out[t - t0] = best
         return out
 
@@ -310,28 +363,27 @@ class AntRouter:
         deadline: int,
     ) -> list[Cell] | None:
         """Route droplet ``d`` from ``(start, t0)`` to ``goal`` by ``deadline``, or None."""
-        began = time.perf_counter()
         self.stats.calls += 1
         start, t0, deadline = tuple(start), int(t0), int(deadline)
         # A call is a pure function of its state (the seed comes from it too), and the
         # scheduler's restarts repeat many states: answer those from a memo.
-        parked = getattr(res, "parked", {})
+        parked = res.parked
         key = (
             view.problem.name, view.sub.index, view.horizon, view.blocked.tobytes(),
             d, start, t0, goal, deadline,
-            tuple(sorted((j, tuple(r), parked.get(j, True)) for j, r in res.routes.items())),
+            tuple(sorted((j, tuple(r), parked[j]) for j, r in res.routes.items())),
         )
-        try:
-            if key in self._memo:
-                self.stats.cached += 1
-                path = self._memo[key]
-            else:
-                path = self._route(view, res, d, start, t0, goal, deadline, began)
-                if len(self._memo) >= 4096:
-                    self._memo.clear()
-                self._memo[key] = path
-        finally:
-            self.stats.seconds += time.perf_counter() - began
+        if key in self._memo:
+            self.stats.cached += 1
+            path = self._memo[key]
+            self.work += _W_MEMO
+        else:
+            before = self._counts()
+            path = self._route(view, res, d, start, t0, goal, deadline)
+            self.work += self._units(before)
+            if len(self._memo) >= 4096:
+                self._memo.clear()
+            self._memo[key] = path
         if path is None:
             self.stats.failures += 1
             return None
@@ -347,7 +399,7 @@ class AntRouter:
         key = hash((int(self.seed), view.sub.index, d, t0, *start, len(res.routes), held))
         return np.random.Generator(np.random.PCG64(key & 0x7FFF_FFFF_FFFF_FFFF))
 
-    def _route(self, view, res, d, start, t0, goal, deadline, began) -> list[Cell] | None:
+    def _route(self, view, res, d, start, t0, goal, deadline) -> list[Cell] | None:
         w, h = view.width, view.height
         if goal.reached(res, d, start, t0):
             return [start]
@@ -454,7 +506,7 @@ class AntRouter:
                 self.stats.lower_bound_hits += 1
                 break
             stale = 0 if improved else stale + 1
-            if stale >= self.patience or time.perf_counter() - began > self.time_budget:
+            if stale >= self.patience:
                 break
             tau = self._deposit(tau, walked, turns if walked else None, col, t0, bound, tau_max)
         self.stats.iterations += iters
@@ -486,6 +538,7 @@ class AntRouter:
                 keep = steps < tau.shape[0]
                 np.add.at(tau, (steps[keep], paths[:-1][keep], moves[keep]), amounts[keep])
         np.clip(tau, tau_min, tau_max, out=tau)
+        self.stats.cells += 2 * tau.size
         return tau
 
 
@@ -523,15 +576,10 @@ class _Colony:
         self.t0 = t0
         self.start = self.flat(start)
         cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
-        masks = getattr(res, "allowed_masks", None)
-        if masks is not None:  # cached by the reservations, exemptions included
-            allowed = masks(d)[cycles]
-        elif view.droplets[d].net.is_three_pin or view.droplets[d].net.to_waste:
-            allowed = np.stack([res.allowed_mask(d, int(t)) for t in range(t0, bound + 1)])
-        else:
-            allowed = res.zone[cycles] == 0
+        allowed = res.allowed_masks(d)[cycles]  # cached by the reservations, exemptions included
         n = bound - t0 + 1
         self.open = _pad(allowed & free[None], False).reshape(n, -1)
+        router.stats.cells += self.open.size
         if smask is None:
             self.block_open = self.inside = None
         else:
@@ -542,7 +590,7 @@ class _Colony:
         if self.static_h and router.distance == "parked":
             # Direction term only: distances around the droplets that will sit at their sinks
             # for good (the reservations' last cycle), which static BFS would walk into.
-            last = masks(d)[-1] if masks is not None else allowed[-1]
+            last = res.allowed_masks(d)[-1]
             fp = (free if smask is None else free | smask) & last
             fp[start] = fp[goal.cell] = True
             hp = router._distances(view, fp, goal.cell)
@@ -555,14 +603,8 @@ class _Colony:
             sx, sy = goal.cell
             if not goal.park:
                 self.goal_open = allowed[:, sx, sy].copy()
-            elif hasattr(res, "park_column"):
-                self.goal_open = res.park_column(d, goal.cell)[cycles]
-            elif hasattr(res, "park_masks"):
-                self.goal_open = res.park_masks(d)[cycles, sx, sy]
             else:
-                tail = [res.allowed(d, goal.cell, s) for s in range(res.cycles)]
-                park = np.logical_and.accumulate(np.array(tail[::-1]))[::-1]
-                self.goal_open = park[cycles]
+                self.goal_open = res.park_column(d, goal.cell)[cycles]
             self.target = np.full(n, self.sink, dtype=np.int64)
             self.sink_open = self.goal_open
         else:
@@ -586,6 +628,7 @@ class _Colony:
                 cand = np.arange(self.n_cells)[:, None] + self.off
                 eta = self._eta_beta(hs[:, None], hs[np.clip(cand, 0, self.n_cells - 1)])
                 self.W = eta**router.beta * self.col_factor
+                router.stats.cells += 25 * self.W.size
                 if len(router._w_cache) > 256:
                     router._w_cache.clear()
                 router._w_cache[wk] = self.W
@@ -629,7 +672,10 @@ class _Colony:
         goal_open = self.goal_open.tolist()
         target = self.target.tolist()
         cur = 1 << self.start
+        st = self.r.stats
         for s in range(1, pk.shape[0]):
+            st.sweep_cycles += 1
+            st.cells += self.n_cells
             nxt = (cur | cur << h2 | cur >> h2 | cur << 1 | cur >> 1) & int.from_bytes(
                 pk[s].tobytes(), "little"
             )
@@ -693,6 +739,9 @@ class _Colony:
         co = [0] * steps
         co_block = None if blocks is None else [0] * steps
         nf = nb = 0  # co-reachable free / start-block cells at s + 1
+        st = self.r.stats
+        st.sweep_cycles += steps
+        st.cells += 3 * steps * n
         for s in range(steps - 1, -1, -1):
             o = opens[s]
             here = (nf | nf << h2 | nf >> h2 | nf << 1 | nf >> 1) & o
@@ -729,7 +778,9 @@ class _Colony:
         W = self.W
         pos, heading = self.start, 0
         path, ks = [pos], []
+        st = self.r.stats
         for s in range(bound - t0):
+            st.greedy_steps += 1
             cand = pos + off
             ok = open_[s + 1][cand]
             if block_open is not None and self.inside[pos]:
@@ -785,7 +836,9 @@ class _Colony:
         hist_pos = [pos]
         hist_k = []
         done = None
+        st = r.stats
         for s in range(bound - t0):
+            st.colony_steps += 1
             cand = pos[:, None] + self.off
             ok = open_[s + 1][cand]
             if block_open is not None:
