@@ -177,7 +177,7 @@ def main() -> None:
     for kv in args.param:
         k, v = kv.split("=")
         overrides[k] = v if k in ("turn_mode", "pheromone") else float(v)
-        if k in ("ants", "iterations", "patience", "max_visits"):
+        if k in ("ants", "iterations", "patience"):
             overrides[k] = int(float(v))
     print(f"machine: {platform.node()} {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cpus; seeds {args.seeds}; AntRouter overrides {overrides}")

@@ -71,7 +71,6 @@ _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
 
 PHEROMONE_MODES = ("cell", "cell-time")
 DIRECTION_MODES = ("scaled", "paper")
-DISTANCE_MODES = ("free", "parked")
 
 _INF = np.float64(np.inf)
 
@@ -160,25 +159,15 @@ class AntRouter:
     * ``turn_mode`` ['circular']: eq. (7) by turning angle; 'paper' is the formula as printed
       (which scores a left turn from north, labels 1 -> 7, as 1/4 but a right turn as 3/4).
     * ``direction`` ['scaled']: ``phi ** d_ig``; 'paper': eq. (7)'s ratio as printed.
-    * ``distance`` ['free']: BFS around blockages; 'parked': also around the droplets that
-      stay at their sinks for good (direction term only).
     * ``pheromone`` ['cell']: trails per (cell, move) shared by all cycles, or 'cell-time':
       per (cycle, cell, move), i.e. on the edges of the time-expanded graph.
     * ``stall_heuristic`` [0.6]: factor on a stall's ``eta``. ``reuse`` [1.25]: factor on the
       ``eta`` of a step onto a cell another route (or a pin) already uses, for fewer cells.
-    * ``max_visits`` [None], ``max_wait`` [None]: optional caps on entries into one cell and
-      on consecutive stalls (off: the lookahead and the bound already stop wandering).
     * ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
     * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
       cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
-    * ``lookahead`` [True]: walk only on co-reachable states (module doc).
-    * ``tight`` [True]: shrink the window to the earliest cycle at which a walk over open
-      states reaches the goal (a forward sweep); with the lookahead every ant then arrives
-      there, so arrivals are the earliest and the router declares itself ``optimal``.
-    * ``greedy_stop`` [False]: the greedy ant walks alone first (a scalar walk); if it reaches
-      the lower bound (with ``tight``: always) the call ends without the stochastic ants.
-    * ``refine`` [False]: after such a stop, one colony iteration when the greedy route adds
-      new cells (fewer used cells, more time per call).
+    * ``greedy_stop`` [False]: the greedy ant walks alone first (a scalar walk); it always
+      reaches the window's end, so the call ends there without the stochastic ants.
     * ``patience`` [3]: stop after this many iterations without a better route (with the
       iteration cap, the only bound on a call: no clock is read); ``seed`` [0] (None: not
       reproducible).
@@ -190,6 +179,15 @@ class AntRouter:
     """
 
     name = "iaca"
+
+    complete = True
+    """The lookahead keeps every ant on states from which the goal is reachable in time, so a
+    None means no route exists by the deadline (the scheduler need not try start stalls)."""
+
+    optimal = True
+    """The window ends at the earliest cycle any walk over open states reaches the goal, and
+    the lookahead makes every ant arrive there: each route arrives as early as the
+    reservations allow (its cells are the colony's choice)."""
 
     def __init__(
         self,
@@ -203,18 +201,12 @@ class AntRouter:
         y: float = 1.0,
         turn_mode: str = "circular",
         direction: str = "scaled",
-        distance: str = "free",
         pheromone: str = "cell",
         stall_heuristic: float = 0.6,
         reuse: float = 1.25,
-        max_visits: int | None = None,
-        max_wait: int | None = None,
         tau_ratio: float = 20.0,
         greedy_ant: bool = True,
-        lookahead: bool = True,
-        tight: bool = True,
         greedy_stop: bool = False,
-        refine: bool = False,
         patience: int = 3,
         seed: int | None = 0,
     ):
@@ -235,20 +227,12 @@ class AntRouter:
         if direction not in DIRECTION_MODES:
             raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
         self.direction = direction
-        if distance not in DISTANCE_MODES:
-            raise ValueError(f"distance must be one of {DISTANCE_MODES}, not {distance!r}")
-        self.distance = distance
         self.pheromone = pheromone
         self.stall_heuristic = float(stall_heuristic)
         self.reuse = float(reuse)
-        self.max_visits = None if max_visits is None else int(max_visits)
-        self.max_wait = None if max_wait is None else int(max_wait)
         self.tau_ratio = float(tau_ratio)
         self.greedy_ant = bool(greedy_ant)
-        self.lookahead = bool(lookahead)
-        self.tight = bool(tight)
         self.greedy_stop = bool(greedy_stop)
-        self.refine = bool(refine)
         self.patience = int(patience)
         self.seed = seed
         self.stats = AntStats()
@@ -264,28 +248,11 @@ class AntRouter:
         self._w_cache: dict = {}
         self._memo: dict = {}
 
-    @property
-    def complete(self) -> bool:
-        """True with the lookahead on and no visit or wait limit: the ants then always find a
-        route when one exists by the deadline (not necessarily the earliest), so the
-        scheduler need not retry with start stalls."""
-        return self.lookahead and self.max_visits is None and self.max_wait is None
-
-    @property
-    def optimal(self) -> bool:
-        """True with ``tight`` (and ``complete``): the window then ends at the earliest cycle
-        any walk over open states reaches the goal, and the lookahead makes every ant arrive
-        there, so each route's arrival is the earliest (its cells are the colony's choice).
-        The scheduler then takes its lower bound from single-droplet routes."""
-        return self.tight and self.complete
-
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = (
-            "ants iterations alpha beta rho Q x y turn_mode direction distance pheromone "
-            "stall_heuristic reuse "
-            "max_visits max_wait tau_ratio greedy_ant lookahead tight greedy_stop refine patience "
-            "seed"
+            "ants iterations alpha beta rho Q x y turn_mode direction pheromone "
+            "stall_heuristic reuse tau_ratio greedy_ant greedy_stop patience seed"
         ).split()
         return {n: getattr(self, n) for n in names}
 
@@ -415,34 +382,26 @@ class AntRouter:
         if not np.isfinite(lb) or lb > cap:
             return None
         lb = int(lb)
-        if not self.lookahead:
-            bound = cap
-            col = _Colony(self, view, res, d, start, t0, goal, bound, H, smask, free)
-        else:
-            # Search a window of cycles first, widening it while the lookahead finds no way
-            # through it: short windows keep the ants (and the sweep) from wandering.
-            bound = min(cap, lb + max(4, (lb - t0) // 2))
-            while True:
-                hb = H if H.shape[0] == 1 else H[: bound - t0 + 1]
-                col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
-                if self.tight:
-                    # The earliest cycle any ant can arrive at (a forward sweep over the open
-                    # states): the window shrinks to it, so the lookahead keeps every ant on
-                    # states of earliest-arrival routes and the colony chooses among those.
-                    first = col.earliest()
-                    if first == -1:
-                        self.stats.infeasible += 1
-                        return None
-                    if first is not None:
-                        bound = lb = t0 + first
-                        col.exact = True
-                        break
-                elif col.feasible(bound):
-                    break
-                if bound >= cap:
-                    self.stats.infeasible += 1
-                    return None
-                bound = min(cap, t0 + 2 * (bound - t0))
+        # Search a window of cycles first, doubled while the forward sweep finds no way
+        # through it: short windows keep the sweeps small.
+        bound = min(cap, lb + max(4, (lb - t0) // 2))
+        while True:
+            hb = H if H.shape[0] == 1 else H[: bound - t0 + 1]
+            col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
+            # The earliest cycle any ant can arrive at (a forward sweep over the open states):
+            # the window shrinks to it, so the lookahead keeps every ant on states of
+            # earliest-arrival routes and the colony chooses among those.
+            first = col.earliest()
+            if first == -1:
+                self.stats.infeasible += 1
+                return None
+            if first is not None:
+                bound = lb = t0 + first
+                break
+            if bound >= cap:
+                self.stats.infeasible += 1
+                return None
+            bound = min(cap, t0 + 2 * (bound - t0))
 
         # Cells that do not count against used cells: reserved droplets' cells, pins.
         known = np.zeros((w + 2, h + 2), dtype=bool)
@@ -479,10 +438,8 @@ class AntRouter:
                     greedy_key = (t0 + moves.shape[0], int(_new_cells(paths, known)[0]),
                                   int(_turns(moves)[0]))
                     best = (greedy_key, paths[:, 0].copy())
-                    if not self.refine or greedy_key[1] == 0:
-                        self.stats.lower_bound_hits += 1
-                        break
-                    # refine: one colony iteration looks for fewer new cells (then stops).
+                    self.stats.lower_bound_hits += 1
+                    break
             walked = col.walk(bound, tau, rng, greedy)
             improved = False
             if walked is not None:
@@ -585,19 +542,8 @@ class _Colony:
         else:
             self.block_open = _pad(allowed & smask[None], False).reshape(n, -1)
             self.inside = _pad(smask, False).reshape(-1)
-        self.H = self.H_lb = _pad(H, _INF).reshape(H.shape[0], -1)
+        self.H = _pad(H, _INF).reshape(H.shape[0], -1)
         self.static_h = H.shape[0] == 1
-        if self.static_h and router.distance == "parked":
-            # Direction term only: distances around the droplets that will sit at their sinks
-            # for good (the reservations' last cycle), which static BFS would walk into.
-            last = res.allowed_masks(d)[-1]
-            fp = (free if smask is None else free | smask) & last
-            fp[start] = fp[goal.cell] = True
-            hp = router._distances(view, fp, goal.cell)
-            fin = np.isfinite(hp)
-            far = hp[fin].max(initial=0.0) + 1.0
-            hd = np.where(fin, hp, H[0] + far)
-            self.H = _pad(hd[None], _INF).reshape(1, -1)
         self.sink = self.flat(goal.cell)
         if goal.follow is None:
             sx, sy = goal.cell
@@ -635,9 +581,6 @@ class _Colony:
         last = res.cycles - 1 if goal.follow is None else max(res.cycles, len(goal.follow)) - 1
         self.static_from = max(0, last - t0)
         """From this step on the open states and the goal no longer change."""
-        self.exact = False
-        """True when the window ends at the earliest possible arrival (``tight``): every ant
-        on co-reachable states then arrives exactly at its end."""
 
     def flat(self, cell: Cell) -> int:
         """The flat padded index of ``cell``."""
@@ -646,15 +589,6 @@ class _Colony:
     def cell(self, i: int) -> Cell:
         """The cell of flat padded index ``i``."""
         return (int(i) // self.h2 - 1, int(i) % self.h2 - 1)
-
-    def feasible(self, bound: int) -> bool:
-        """True if some open move from the start leads on to the goal by ``bound``."""
-        open_, block_open = self.masks(bound)
-        cand = self.start + self.off
-        if open_[1][cand].any():
-            return True
-        inside = block_open is not None and bool(self.inside[self.start])
-        return inside and bool(block_open[1][cand].any())
 
     def earliest(self) -> int | None:
         """The fewest cycles after ``t0`` in which a walk over open states reaches the goal
@@ -698,23 +632,13 @@ class _Colony:
     def masks(self, bound: int) -> tuple[np.ndarray, np.ndarray | None]:
         """The open states (free cells, start-block cells) an ant may enter, for ``bound``.
 
-        Without lookahead: open and ``t + H <= bound`` (the goal is not out of reach by the
-        distance bound). With lookahead: open and co-reachable, i.e. some sequence of open
-        states leads from it to the goal by ``bound`` (a backward sweep, one dilation per
-        cycle); an ant then never walks into a dead end.
+        The lookahead: open and co-reachable, i.e. some sequence of open states leads from it
+        to the goal by ``bound`` (a backward sweep, one dilation per cycle); an ant then never
+        walks into a dead end.
         """
         if self._masks is not None and self._masks[0] == bound:
             return self._masks[1], self._masks[2]
-        t0 = self.t0
-        steps = bound - t0 + 1
-        if self.r.lookahead:
-            open_, block_open = self._coreach(steps)
-        else:
-            when = np.arange(t0, bound + 1)[:, None]
-            H = self.H_lb if self.static_h else self.H_lb[:steps]
-            reach = (H + when) <= bound
-            open_ = self.open[:steps] & reach
-            block_open = None if self.inside is None else self.block_open[:steps] & reach
+        open_, block_open = self._coreach(bound - self.t0 + 1)
         self._masks = (bound, open_, block_open)
         return open_, block_open
 
@@ -807,25 +731,19 @@ class _Colony:
         return np.zeros(1, dtype=np.int64), np.array(path)[:, None], np.array(ks)[:, None]
 
     def walk(self, bound, tau, rng, greedy):
-        """One iteration: the ants walk in lock-step until the first of them arrives.
+        """One iteration: the ants walk in lock-step to the window's end ``bound``.
 
-        Ants that would arrive later cannot beat it, so the iteration ends there. Returns
-        None if no ant arrived, else ``(ants, paths, moves)``: the indices of the ants that
-        arrived, their flat cells ``paths[step, i]`` and moves ``moves[step, i]``. An ant
-        with no open move is dead: it is parked on padding cell 0, whose moves are all closed.
+        The window ends at the earliest arrival and the ants walk on co-reachable states, so
+        every ant arrives exactly there. Returns None if no ant arrived, else ``(ants, paths,
+        moves)``: the indices of the ants that arrived, their flat cells ``paths[step, i]``
+        and moves ``moves[step, i]``. An ant with no open move (none, on co-reachable states)
+        would be dead: parked on padding cell 0, whose moves are all closed.
         """
         r = self.r
         m = r.ants
         t0 = self.t0
-        n = self.n_cells
         pos = np.full(m, self.start, dtype=np.int64)
         heading = np.zeros(m, dtype=np.int64)
-        maxv, max_wait = r.max_visits, r.max_wait
-        if maxv is not None:
-            visits = np.zeros(m * n, dtype=np.int16)
-            row = np.arange(m, dtype=np.int64) * n
-            visits[row + pos] = 1
-        waited = np.zeros(m, dtype=np.int64)
         open_, block_open = self.masks(bound)
         off6 = np.append(self.off, 0)  # k = 5: a dead ant's "move"
         newhead = np.tile(np.arange(5)[:, None], (1, 6))  # heading after move k
@@ -835,7 +753,6 @@ class _Colony:
         rand = rng.random((bound - t0, m))
         hist_pos = [pos]
         hist_k = []
-        done = None
         st = r.stats
         for s in range(bound - t0):
             st.colony_steps += 1
@@ -843,10 +760,6 @@ class _Colony:
             ok = open_[s + 1][cand]
             if block_open is not None:
                 ok |= block_open[s + 1][cand] & self.inside[pos][:, None]
-            if maxv is not None:
-                ok[:, 1:] &= visits[row[:, None] + cand[:, 1:]] < maxv
-            if max_wait is not None:
-                ok[:, 0] &= waited < max_wait
             if W is not None:
                 weight = W[heading, pos]
             else:
@@ -865,21 +778,9 @@ class _Colony:
             alive = total > 0
             pos = np.where(alive, pos + off6[k], 0)
             heading = newhead[heading, k]
-            if maxv is not None:
-                visits[row + pos] += k > 0
-            if max_wait is not None:
-                waited = np.where(k == 0, waited + 1, 0)
             hist_pos.append(pos)
             hist_k.append(k)
-            if self.exact and s + 2 < bound - t0 + 1 and r.lookahead:
-                continue  # no ant can arrive before the window's end, and none dies
-            done = pos == self.target[s + 1]
-            if done.any():
-                break
-            done = None
-            if not alive.any():
-                break
-        if done is None:
+        ants = np.nonzero(pos == self.target[bound - t0])[0]
+        if ants.size == 0:
             return None
-        ants = np.nonzero(done)[0]
         return ants, np.stack(hist_pos)[:, ants], np.stack(hist_k)[:, ants]

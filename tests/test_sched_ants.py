@@ -218,20 +218,19 @@ def test_droplet_leaves_the_module_it_starts_in():
     assert validate(p, Solution("mod", [out])) == []
 
 
-def test_complete_only_with_lookahead_and_no_limits():
-    assert AntRouter().complete
-    assert not AntRouter(lookahead=False).complete
-    assert not AntRouter(max_wait=3).complete
+def test_declared_capabilities():
+    r = AntRouter()
+    assert r.complete and r.optimal and r.name == "iaca" and r.work == 0
 
 
 @settings(max_examples=15, deadline=None)
-@given(chips(), st.booleans(), st.booleans())
-def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop, refine):
+@given(chips(), st.booleans())
+def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop):
     """With ``tight`` every route arrives at A*'s earliest arrival (around held routes)."""
     sub = problem.subproblems[0]
     view = TimeExpandedView(problem, sub)
     res = Reservations(view)
-    ants = AntRouter(seed=1, greedy_stop=greedy_stop, refine=refine)
+    ants = AntRouter(seed=1, greedy_stop=greedy_stop)
     exact = AStarRouter()
     for d, drop in enumerate(view.droplets):
         p = ants(view, res, d, drop.source, 0, Goal(drop.sink), 30)
@@ -257,8 +256,3 @@ def test_tight_merge_meets_the_mate_earliest():
     q = AStarRouter()(view, res, 1, (6, 0), 0, goal, 20)
     assert p is not None and len(p) == len(q)
 
-
-def test_optimal_flag_follows_tight():
-    assert AntRouter().optimal
-    assert not AntRouter(tight=False).optimal
-    assert not AntRouter(lookahead=False).optimal
