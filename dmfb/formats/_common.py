@@ -17,6 +17,41 @@ from dataclasses import dataclass, field
 from dmfb.errors import InputError
 from dmfb.model import Cell, Net, Rect
 
+MAX_CELLS = 1_000_000
+"""The largest array accepted (e.g. 1000 x 1000): the routers keep several arrays per cell."""
+
+MAX_CELL_CYCLES = 400_000_000
+"""The largest array x (timing constraint + 2) accepted: the routers' time-expanded arrays
+(2 bytes per cell and cycle, several of them) would not fit in memory beyond that."""
+
+
+def check_size(width: int, height: int, deadlines: Sequence[int | None], file: str | None,
+               line: int | None, what: str = "array") -> None:
+    """Refuse, before anything is built, an array or horizon too large for memory.
+
+    Also refuses a timing constraint that is not a positive number of cycles.
+
+    >>> check_size(10000, 10000, [20], "big.in", 1)
+    Traceback (most recent call last):
+    dmfb.errors.InputError: big.in:1: the 10000x10000 array has 100,000,000 cells, more than the 1,000,000 (e.g. 1000x1000) this program can route in memory
+    """  # noqa: E501
+    cells = width * height
+    if cells > MAX_CELLS:
+        raise InputError(f"the {width}x{height} {what} has {cells:,} cells, more than the "
+                         f"{MAX_CELLS:,} (e.g. 1000x1000) this program can route in memory",
+                         file=file, line=line)
+    for deadline in deadlines:
+        if deadline is None:
+            continue
+        if deadline < 1:
+            raise InputError(f"timing constraint {deadline}: expected a positive number of "
+                             "cycles", file=file, line=line)
+        if cells * (deadline + 2) > MAX_CELL_CYCLES:
+            raise InputError(f"the {width}x{height} {what} with timing constraint {deadline} "
+                             f"spans {cells * (deadline + 2):,} cell-cycles, more than the "
+                             f"{MAX_CELL_CYCLES:,} whose time-expanded arrays fit in memory",
+                             file=file, line=line)
+
 
 class FormatWarning(UserWarning):
     """A quirk of a benchmark file that is accepted (typo'd keyword, source in a block)."""
@@ -143,6 +178,19 @@ def check_subproblem(width: int, height: int, blocks: Sequence[Rect], nets: Sequ
             if b.contains(net.sink):
                 raise InputError(f"{what}net {net.name}: sink {net.sink} lies inside block "
                                  f"{b.name or blocks.index(b)}", file=file, line=sink_line)
+    for j, b_net in enumerate(nets):
+        for a_net in nets[:j]:
+            (ax, ay), (bx, by) = a_net.sink, b_net.sink
+            if a_net.to_waste or b_net.to_waste or abs(ax - bx) > 1 or abs(ay - by) > 1:
+                continue
+            kind = "the same cell" if a_net.sink == b_net.sink else "adjacent"
+            raise InputError(
+                f"{what}nets {a_net.name} and {b_net.name}: sinks {a_net.sink} and "
+                f"{b_net.sink} are {kind}; an arrived droplet stays on its sink, so the two "
+                "would break the static fluidic constraint (only nets to the waste "
+                "reservoir W may share a sink)", file=file, line=_at(where.sinks, j, where.header))
+    if blocks:
+        _check_reachable(width, height, blocks, nets, where, file, what)
     for a in range(len(droplets)):
         for b in range(a + 1, len(droplets)):
             (ni, ci, _), (nj, cj, line) = droplets[a], droplets[b]
@@ -151,3 +199,47 @@ def check_subproblem(width: int, height: int, blocks: Sequence[Rect], nets: Sequ
                     f"{what}nets {nets[ni].name} and {nets[nj].name}: sources {ci} and {cj} "
                     "violate the static fluidic constraint at t = 0 (need |dx| >= 2 or |dy| >= 2)",
                     file=file, line=line)
+
+
+def _check_reachable(width: int, height: int, blocks: Sequence[Rect], nets: Sequence[Net],
+                     where: SubLines, file: str | None, what: str) -> None:
+    """Raise :class:`InputError` for a net whose sink the blockages wall off from a source.
+
+    One flood fill per connected region of free cells (unit moves, 4 neighbours), so the
+    cost is one pass over the array. A source inside a block is not judged here.
+    """
+    free = bytearray([1]) * (width * height)
+    for b in blocks:
+        for x in range(b.x1, b.x2 + 1):
+            start = x * height
+            free[start + b.y1:start + b.y2 + 1] = bytes(b.y2 - b.y1 + 1)
+    region = [0] * (width * height)
+    count = 0
+
+    def flood(cell: int) -> int:
+        nonlocal count
+        count += 1
+        region[cell] = count
+        stack = [cell]
+        while stack:
+            c = stack.pop()
+            x, y = divmod(c, height)
+            for n, ok in ((c - height, x > 0), (c + height, x < width - 1),
+                          (c - 1, y > 0), (c + 1, y < height - 1)):
+                if ok and free[n] and not region[n]:
+                    region[n] = count
+                    stack.append(n)
+        return count
+
+    for i, net in enumerate(nets):
+        sink = net.sink[0] * height + net.sink[1]
+        for k, src in enumerate(net.sources):
+            cell = src[0] * height + src[1]
+            if not free[cell] or cell == sink:
+                continue
+            home = region[cell] or flood(cell)
+            if region[sink] != home:
+                line = _at(_at(where.sources, i, []), k, _at(where.sinks, i, where.header))
+                raise InputError(f"{what}net {net.name}: its sink {net.sink} cannot be reached "
+                                 f"from its source {src}: blockages wall it off",
+                                 file=file, line=line)

@@ -16,7 +16,15 @@ and ``NUMPIN:`` (typos of the published in-vitro_1 and protein_1; our bundled co
 from __future__ import annotations
 
 from dmfb.errors import InputError
-from dmfb.formats._common import Line, Lines, SubLines, check_subproblem, parse_ints, warn
+from dmfb.formats._common import (
+    Line,
+    Lines,
+    SubLines,
+    check_size,
+    check_subproblem,
+    parse_ints,
+    warn,
+)
 from dmfb.model import WASTE, Net, Problem, Rect, Subproblem
 
 EXAMPLE = """ARRAY: 8 8
@@ -95,7 +103,9 @@ def read_assay(text: str, *, name: str = "", file: str | None = None) -> Problem
     if width <= 0 or height <= 0:
         raise lines.error(line, f"expected a positive array size, got {width}x{height}")
     _keyword(lines, "TIME")
-    _, (deadline,) = _keyword(lines, "TIMECONSTRAINT")
+    dl, (deadline,) = _keyword(lines, "TIMECONSTRAINT")
+    check_size(width, height, [], file, line.number)
+    check_size(width, height, [deadline], file, dl.number)
     _, (count,) = _keyword(lines, "NUMSUBPROBLEMS")
     subs = []
     for k in range(1, count + 1):

@@ -21,7 +21,7 @@ import re
 from typing import Any
 
 from dmfb.errors import InputError
-from dmfb.formats._common import SubLines, check_subproblem
+from dmfb.formats._common import SubLines, check_size, check_subproblem
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.schema import load_schema
 
@@ -201,6 +201,13 @@ def problem_from_dict(doc: dict, *, file: str | None = None, text: str | None = 
     def where(path: Path) -> int | None:
         return lines.get(path)
 
+    check_size(doc["width"], doc["height"], [], file, where(("width",)))
+    check_size(doc["width"], doc["height"], [doc.get("timing_constraint")], file,
+               where(("timing_constraint",)))
+    for si, s in enumerate(doc["subproblems"]):
+        check_size(doc["width"], doc["height"], [s.get("timing_constraint")], file,
+                   where(("subproblems", si, "timing_constraint")),
+                   what=f"array (subproblems[{si}])")
     subs = []
     seen: set[int] = set()
     for si, s in enumerate(doc["subproblems"]):

@@ -16,7 +16,7 @@ True
 from __future__ import annotations
 
 from dmfb.errors import InputError
-from dmfb.formats._common import Lines, SubLines, check_subproblem, parse_ints
+from dmfb.formats._common import Lines, SubLines, check_size, check_subproblem, parse_ints
 from dmfb.model import Net, Problem, Rect, Subproblem
 
 
@@ -35,6 +35,7 @@ def read_suite(text: str, *, name: str = "", file: str | None = None) -> Problem
     width, height, deadline = parse_ints(line.words[1:], 3, lines, line, "'grid W H T'")
     if width <= 0 or height <= 0:
         raise lines.error(line, f"expected a positive grid size, got {width}x{height}")
+    check_size(width, height, [deadline], file, line.number, what="grid")
     where = SubLines(header=line.number)
     blocks: list[Rect] = []
     nets: list[Net] = []
@@ -93,10 +94,13 @@ def write_suite(problem: Problem) -> str:
     if any(n.is_three_pin for n in sub.nets):
         raise InputError("the suite format has no 3-pin nets; save as assay or JSON instead")
     deadline = problem.deadline(sub)
+    if deadline is None:
+        raise InputError("the suite format needs a timing constraint ('grid W H T'); "
+                         "save as JSON instead")
     ids = [n.name for n in sub.nets]
     if not all(i.lstrip("-").isdigit() for i in ids) or len(set(ids)) != len(ids):
         ids = [str(i) for i in range(len(sub.nets))]
-    out = [f"grid {problem.width} {problem.height} {deadline if deadline is not None else 0}"]
+    out = [f"grid {problem.width} {problem.height} {deadline}"]
     for i, b in enumerate(sub.blocks):
         out += [f"#{i}", f"block {b.x1} {b.y1} {b.x2} {b.y2}"]
     out.append(f"nets {len(sub.nets)}")
