@@ -11,29 +11,31 @@ cycle), so one numpy operation moves the whole colony one cycle.
   with ``d_ij = 1`` (one cycle, for a step and a stall alike) and ``d`` the *time-to-go*: the
   BFS distance around blockages to the sink (reservations ignored), or, when the goal is a
   net-mate's route, the earliest cycle at which that route can be met. By default ``phi`` is
-  raised to the power ``d_ig`` (``direction="scaled"``): eq. (7)'s ratio tends to 1 far from
-  the goal, where it would no longer tell a step towards the goal from one away from it.
-  ``gamma`` is the turning term on the 4-connected labels N=1, E=3, S=5, W=7.
+  raised to the power ``d_ig`` (``direction="power"``, as in :class:`aco.iaca.IACA`): eq.
+  (7)'s ratio tends to 1 far from the goal, where it would no longer tell a step towards the
+  goal from one away from it. ``gamma`` is the turning term on the 4-connected labels N=1,
+  E=3, S=5, W=7.
 * The stall keeps the heading (``gamma = 1``) and costs one cycle like a step; its ``eta`` is
   scaled by ``stall_heuristic`` (< 1) so an ant stalls mainly when the way on is closed.
-* No tabu list is needed (``t`` grows, so states never repeat). Lookahead: an ant only enters
-  states from which the goal is still reachable by the bound (a backward sweep over the open
-  states, one numpy dilation per cycle), so it never walks into a dead end and a None is a
-  proof that no route exists by the deadline. The bound starts as a window above the lower
-  bound ``t0 + d(start)``, widened while the sweep finds no way through, and then shrinks
-  to the best arrival found. The sweep never chooses a move; the ants do.
-* ``tight`` (default): the window is cut to the earliest cycle any walk over open states
-  reaches the goal (a forward sweep), so the lookahead keeps every ant on states of
-  earliest-arrival routes. ``greedy_stop`` (off by default) would let the greedy ant walk
-  alone first and end the call when it reaches that bound, which with ``tight`` it always
-  does: faster, but then no stochastic ant and no pheromone ever run, so it is off by
-  default (the colony gives fewer used cells; measured in docs/ants.md).
-* One iteration ends when its first ants arrive (later ones cannot beat them); the best of
-  those by (arrival, cells no other route uses, turns) is kept. Deposit ``Q / (x L + y T)``
-  (eqs. 8-9), ``L`` the cycles used and ``T`` the turns; evaporation ``rho``; MMAS clamp
-  (eq. 10) with ``tau_max = Q / (rho S_best)``.
-* No clock: a call ends at the lower bound, after ``patience`` iterations without a better
-  route, or after the iteration cap, so the same seed gives the same routes under any load.
+* Window: a forward sweep over the open states (one bit-parallel dilation per cycle) finds
+  the earliest cycle ``T*`` any walk reaches the goal, within a window above the lower bound
+  ``t0 + d(start)`` that is doubled while the sweep finds no way through; the walk is bounded
+  by ``T*``. Lookahead instead of a tabu list (``t`` grows, so states never repeat): an ant
+  only enters states from which the goal is reachable by ``T*`` (a backward sweep), so every
+  ant arrives at ``T*``, the routes arrive as early as A*'s (``optimal``) and a None proves
+  that no route exists by the deadline (``complete``). The sweeps never choose a move; the
+  ants choose among the earliest-arrival routes.
+* The best route of an iteration is the least (arrival, cells no other route uses, turns).
+  Deposit ``Q / (x L + y T)`` (eqs. 8-9), ``L`` the cycles used and ``T`` the turns;
+  evaporation ``rho``; MMAS clamp (eq. 10) with ``tau_max = Q / (rho S_best)`` and
+  ``tau_min = tau_ratio * tau_max``. A call stops when the best arrival equals the lower
+  bound, which on the window ``T*`` the first iteration always reaches: so a call is one
+  iteration of ``n_ants`` walks, and the pheromone is never laid (``n_iterations``,
+  ``patience`` and the deposit only bound a call that would go on).
+* ``greedy_stop`` (off by default): the greedy ant walks alone first and the call ends when
+  it reaches ``T*``, which it always does: faster, but then no stochastic ant runs (the
+  colony gives fewer used cells; measured in docs/ants.md).
+* No clock: the same seed gives the same routes under any load.
 
 Work (``router.work``, :mod:`scheduler.budget` units, ~1 us of the reference machine): per
 call 320 (35 when answered from the memo), per lock-step colony step 30 + n_ants / 8, per
@@ -56,11 +58,12 @@ ants; greedy_stop on and off) on the project VM (2-core AMD EPYC); ``work / 1e6`
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
 
-from aco.heuristics import direction_term, path_score, turning_term
+from aco.heuristics import TURN_MODES, direction_term, path_score, turning_term
 from dmfb.model import Cell
 from scheduler.base import Goal
 from scheduler.view import Reservations, TimeExpandedView
@@ -69,8 +72,8 @@ from scheduler.view import Reservations, TimeExpandedView
 _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
 """Turn label of each step (1..8 clockwise from north, as in :mod:`aco.heuristics`)."""
 
-PHEROMONE_MODES = ("cell", "cell-time")
-DIRECTION_MODES = ("scaled", "paper")
+PHEROMONE_MODES = ("edge", "edge-time")
+DIRECTION_MODES = ("power", "paper")
 
 _INF = np.float64(np.inf)
 
@@ -88,29 +91,6 @@ _W_GREEDY = 9
 """One step of the greedy ant walking alone."""
 _CELLS_PER_UNIT = 500
 """Table cells built (masks, sweeps, distance and heuristic tables, pheromone) per unit."""
-
-
-def _bfs(free: np.ndarray, target: Cell) -> np.ndarray:
-    """4-connected BFS distances from ``target`` over ``free`` cells (inf where unreachable)."""
-    dist = np.full(free.shape, _INF)
-    front = np.zeros(free.shape, dtype=bool)
-    front[target] = True
-    seen = front.copy()
-    dist[target] = 0.0
-    k = 0.0
-    while True:
-        nxt = np.zeros_like(front)
-        nxt[1:] |= front[:-1]
-        nxt[:-1] |= front[1:]
-        nxt[:, 1:] |= front[:, :-1]
-        nxt[:, :-1] |= front[:, 1:]
-        nxt &= free & ~seen
-        if not nxt.any():
-            return dist
-        k += 1.0
-        dist[nxt] = k
-        seen |= nxt
-        front = nxt
 
 
 def _pad(a: np.ndarray, value) -> np.ndarray:
@@ -151,31 +131,34 @@ class AntStats:
 class AntRouter:
     """IACA on the time-expanded graph of one droplet; implements ``DropletRouter``.
 
-    Parameters (defaults in brackets; ``docs/ants.md`` has the measurements behind them):
+    Parameters (keyword-only, the names of :class:`aco.iaca.IACA` where they mean the same;
+    defaults in brackets, ``docs/ants.md`` has the measurements behind them):
 
-    * ``ants`` [16], ``iterations`` [12]: colony size and the most iterations per call.
+    * ``n_ants`` [16], ``n_iterations`` [12]: colony size and the most iterations per call.
     * ``alpha`` [1], ``beta`` [6], ``rho`` [0.1], ``Q`` [10], ``x`` [1], ``y`` [1]: the paper's
       pheromone/heuristic exponents, evaporation, deposit strength and eq. (9) weights.
     * ``turn_mode`` ['circular']: eq. (7) by turning angle; 'paper' is the formula as printed
       (which scores a left turn from north, labels 1 -> 7, as 1/4 but a right turn as 3/4).
-    * ``direction`` ['scaled']: ``phi ** d_ig``; 'paper': eq. (7)'s ratio as printed.
-    * ``pheromone`` ['cell']: trails per (cell, move) shared by all cycles, or 'cell-time':
-      per (cycle, cell, move), i.e. on the edges of the time-expanded graph.
+    * ``direction`` ['power']: ``phi ** d_ig``; 'paper': eq. (7)'s ratio as printed.
+    * ``pheromone`` ['edge']: trails per directed edge of the chip, (cell, move), shared by
+      all cycles; or 'edge-time': per (cycle, cell, move), the edges of the time-expanded
+      graph.
+    * ``tau_ratio`` [0.05]: MMAS ``tau_min / tau_max``, in (0, 1).
     * ``stall_heuristic`` [0.6]: factor on a stall's ``eta``. ``reuse`` [1.25]: factor on the
       ``eta`` of a step onto a cell another route (or a pin) already uses, for fewer cells.
-    * ``tau_ratio`` [20]: MMAS ``tau_max / tau_min``.
     * ``greedy_ant`` [True]: ant 0 of the first iteration takes the best-weighted move each
       cycle instead of sampling it (ACS's pseudo-random rule with q0 = 1).
     * ``greedy_stop`` [False]: the greedy ant walks alone first (a scalar walk); it always
       reaches the window's end, so the call ends there without the stochastic ants.
     * ``patience`` [3]: stop after this many iterations without a better route (with the
-      iteration cap, the only bound on a call: no clock is read); ``seed`` [0] (None: not
+      iteration cap, the only bound on a call: no clock is read).
+    * ``seed`` [0]: the calls' generators are seeded from it and the call's state (None: not
       reproducible).
 
-    The colony stops early when its best arrival equals the lower bound ``t0 + d(start)``.
-    There is no exact fallback: if no ant reaches the goal the router returns None and the
-    scheduler's repair loop takes over (``stats.failures`` counts these, ``stats.infeasible``
-    those the lookahead proved).
+    The colony stops when its best arrival equals the lower bound, which with the window cut
+    to the earliest arrival is the first iteration's. A None means no route exists by the
+    deadline (``stats.failures`` counts these, ``stats.infeasible`` those the sweeps proved).
+    Bad values raise ``ValueError`` naming the parameter.
     """
 
     name = "iaca"
@@ -191,8 +174,9 @@ class AntRouter:
 
     def __init__(
         self,
-        ants: int = 16,
-        iterations: int = 12,
+        *,
+        n_ants: int = 16,
+        n_iterations: int = 12,
         alpha: float = 1.0,
         beta: float = 6.0,
         rho: float = 0.1,
@@ -200,23 +184,33 @@ class AntRouter:
         x: float = 1.0,
         y: float = 1.0,
         turn_mode: str = "circular",
-        direction: str = "scaled",
-        pheromone: str = "cell",
+        direction: str = "power",
+        pheromone: str = "edge",
+        tau_ratio: float = 0.05,
         stall_heuristic: float = 0.6,
         reuse: float = 1.25,
-        tau_ratio: float = 20.0,
         greedy_ant: bool = True,
         greedy_stop: bool = False,
         patience: int = 3,
         seed: int | None = 0,
     ):
-        if pheromone not in PHEROMONE_MODES:
-            raise ValueError(f"pheromone must be one of {PHEROMONE_MODES}, not {pheromone!r}")
-        if ants < 1 or iterations < 1:
-            raise ValueError("ants and iterations must be at least 1")
-        turning_term(0, 1, turn_mode)  # validates the mode
-        self.ants = int(ants)
-        self.iterations = int(iterations)
+        for pname, value in (("n_ants", n_ants), ("n_iterations", n_iterations),
+                             ("patience", patience)):
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"{pname} must be a positive integer, not {value!r}")
+        for pname, value, allowed in (
+            ("turn_mode", turn_mode, TURN_MODES),
+            ("direction", direction, DIRECTION_MODES),
+            ("pheromone", pheromone, PHEROMONE_MODES),
+        ):
+            if value not in allowed:
+                raise ValueError(f"{pname} must be one of {allowed}, not {value!r}")
+        if not 0.0 < float(tau_ratio) < 1.0:
+            raise ValueError(f"tau_ratio (tau_min / tau_max) must lie in (0, 1), not {tau_ratio}")
+        if not 0.0 < float(rho) <= 1.0:
+            raise ValueError(f"rho must lie in (0, 1], not {rho}")
+        self.n_ants = int(n_ants)
+        self.n_iterations = int(n_iterations)
         self.alpha = float(alpha)
         self.beta = float(beta)
         self.rho = float(rho)
@@ -224,13 +218,11 @@ class AntRouter:
         self.x = float(x)
         self.y = float(y)
         self.turn_mode = turn_mode
-        if direction not in DIRECTION_MODES:
-            raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
         self.direction = direction
         self.pheromone = pheromone
+        self.tau_ratio = float(tau_ratio)
         self.stall_heuristic = float(stall_heuristic)
         self.reuse = float(reuse)
-        self.tau_ratio = float(tau_ratio)
         self.greedy_ant = bool(greedy_ant)
         self.greedy_stop = bool(greedy_stop)
         self.patience = int(patience)
@@ -238,7 +230,6 @@ class AntRouter:
         self.stats = AntStats()
         self.work = 0
         """Work of all calls so far, in :mod:`scheduler.budget` units (module doc)."""
-        # gamma[prev_label, k]: turning term of move k after heading prev_label (0 = none).
         # gamma[h, k]: turning term of move k after heading h (the last step's move index,
         # 0 = none yet); a stall keeps the heading, so it never turns.
         gamma = turning_term(_LABEL[:, None], _LABEL[None, :], turn_mode)
@@ -250,11 +241,7 @@ class AntRouter:
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
-        names = (
-            "ants iterations alpha beta rho Q x y turn_mode direction pheromone "
-            "stall_heuristic reuse tau_ratio greedy_ant greedy_stop patience seed"
-        ).split()
-        return {n: getattr(self, n) for n in names}
+        return {n: getattr(self, n) for n in inspect.signature(AntRouter).parameters}
 
     def _counts(self) -> tuple[int, int, int, int]:
         st = self.stats
@@ -268,7 +255,7 @@ class AntRouter:
         return (
             _W_CALL
             + steps * _W_STEP
-            + steps * self.ants // _ANTS_PER_UNIT
+            + steps * self.n_ants // _ANTS_PER_UNIT
             + greedy * _W_GREEDY
             + cells // _CELLS_PER_UNIT
         )
@@ -286,7 +273,10 @@ class AntRouter:
         if dist is None:
             if len(self._dist_cache) > 512:
                 self._dist_cache.clear()
-            dist = _bfs(free, cell)
+            ok = free.reshape(-1).tolist()
+            ok[cell[0] * view.height + cell[1]] = True  # a merge cell may lie in a module
+            flat = np.array(view.bfs(ok, None, cell[0] * view.height + cell[1]), dtype=float)
+            dist = np.where(flat < 0, _INF, flat).reshape(free.shape)
             self.stats.cells += 4 * free.size
             self._dist_cache[ck] = dist
         return dist
@@ -426,7 +416,7 @@ class AntRouter:
         greedy_key = None
         stale = 0
         iters = 0
-        for it in range(self.iterations):
+        for it in range(self.n_iterations):
             iters += 1
             greedy = self.greedy_ant and it == 0
             if greedy and self.greedy_stop and best is None:
@@ -477,10 +467,10 @@ class AntRouter:
 
     def _deposit(self, tau, walked, turns, col, t0, bound, tau_max):
         """Evaporate, add ``Q / (x L + y T)`` along each arrived ant's moves, clamp (MMAS)."""
-        tau_min = tau_max / self.tau_ratio
+        tau_min = tau_max * self.tau_ratio
         if tau is None:
             n = col.n_cells
-            shape = (n, 5) if self.pheromone == "cell" else (bound - t0 + 1, n, 5)
+            shape = (n, 5) if self.pheromone == "edge" else (bound - t0 + 1, n, 5)
             tau = np.full(shape, tau_max)
         else:
             tau *= 1.0 - self.rho
@@ -488,7 +478,7 @@ class AntRouter:
             _, paths, moves = walked
             amount = self.Q / path_score(moves.shape[0], turns, self.x, self.y)
             amounts = np.broadcast_to(amount[None, :], moves.shape)
-            if self.pheromone == "cell":
+            if self.pheromone == "edge":
                 np.add.at(tau, (paths[:-1], moves), amounts)
             else:
                 steps = np.broadcast_to(np.arange(moves.shape[0])[:, None], moves.shape)
@@ -687,7 +677,7 @@ class _Colony:
         fin = np.isfinite(hi) & np.isfinite(hj)
         hi0 = np.where(fin, hi, 0.0)
         phi = direction_term(hi0, 1.0, np.where(fin, hj, 0.0))
-        if r.direction == "scaled":
+        if r.direction == "power":
             phi **= hi0
         phi = np.where(fin, phi, 0.0)
         gamma = self.gamma[:, None, :] if heading is None else self.gamma[heading]
@@ -740,7 +730,7 @@ class _Colony:
         would be dead: parked on padding cell 0, whose moves are all closed.
         """
         r = self.r
-        m = r.ants
+        m = r.n_ants
         t0 = self.t0
         pos = np.full(m, self.start, dtype=np.int64)
         heading = np.zeros(m, dtype=np.int64)

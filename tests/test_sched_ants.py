@@ -128,7 +128,7 @@ def test_seed_reproduces():
     def once(seed):
         view = TimeExpandedView(p, sub)
         res = Reservations(view)
-        r = AntRouter(seed=seed, greedy_ant=False, ants=6)
+        r = AntRouter(seed=seed, greedy_ant=False, n_ants=6)
         a = r(view, res, 0, (0, 0), 0, Goal((8, 7)), 30)
         res.reserve(0, a)
         return a, r(view, res, 1, (8, 0), 0, Goal((0, 7)), 30)
@@ -167,7 +167,7 @@ def test_both_pheromone_modes_and_three_pin_net_validate():
     other = Net("o", ((0, 6),), (6, 6))
     sub = Subproblem(1, (Rect(2, 2, 4, 3),), (net, other))
     p = Problem("tri", 7, 7, (sub,), 20)
-    for mode in ("cell", "cell-time"):
+    for mode in ("edge", "edge-time"):
         out = PrioritizedScheduler(AntRouter(pheromone=mode), time_limit=5).solve(p, sub, 20)
         assert out.routed
         assert validate(p, Solution("tri", [out])) == []
@@ -182,12 +182,38 @@ def test_failure_returns_none_and_is_counted():
 
 
 def test_parameters():
-    r = AntRouter(ants=4, pheromone="cell-time", turn_mode="circular")
-    assert r.get_params()["ants"] == 4 and "cell-time" in repr(r)
-    with pytest.raises(ValueError):
-        AntRouter(pheromone="edge")
-    with pytest.raises(ValueError):
-        AntRouter(turn_mode="diagonal")
+    """get_params() is exactly the constructor's keywords, and round-trips."""
+    import inspect
+
+    r = AntRouter(n_ants=4, pheromone="edge-time", tau_ratio=0.1, direction="paper")
+    params = r.get_params()
+    assert list(params) == list(inspect.signature(AntRouter).parameters)
+    assert params["n_ants"] == 4 and params["tau_ratio"] == 0.1 and "edge-time" in repr(r)
+    assert AntRouter(**params).get_params() == params
+    assert AntRouter().get_params()["direction"] == "power"
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"pheromone": "cell"},
+        {"turn_mode": "diagonal"},
+        {"direction": "scaled"},
+        {"n_ants": -5},
+        {"n_ants": 0},
+        {"n_iterations": 1.5},
+        {"patience": 0},
+        {"tau_ratio": 20},
+        {"tau_ratio": 0},
+        {"rho": 0},
+    ],
+)
+def test_bad_parameters_name_themselves(bad):
+    (name,) = bad
+    with pytest.raises(ValueError, match=name):
+        AntRouter(**bad)
+    with pytest.raises(TypeError):
+        AntRouter(ants=4)  # the old name is gone
 
 
 @settings(max_examples=15, deadline=None)
