@@ -1,15 +1,34 @@
-"""Exact routing of one subproblem with OR-Tools CP-SAT: minimal latest arrival, then cells.
+"""Exact routing with OR-Tools CP-SAT: a whole subproblem, or a few freed droplets (LNS repair).
 
-The model is a boolean occupancy ``x[d, t, c]`` per droplet, cycle and cell, pruned to the
-cells a droplet can reach by ``t`` and still leave in time for its sink. Flow conservation
-links consecutive cycles, a droplet that touches its sink stays there, and the fluidic rules
-become one at-most-one per 2x2 window and cycle pair (two cells within one step of each
-other always share a 2x2 window, and two cells of a 2x2 window are always within one step).
-``docs/cpsat.md`` derives the encoding and shows the measured times.
+The model is a boolean occupancy ``x[d, t, c]`` per droplet, cycle and cell, kept only inside
+the droplet's space-time cone: the states it can reach from its source and from which it can
+still park at its sink by its deadline, around blockages and (for a repair) around the fixed
+droplets' exclusion zones. Flow links consecutive cycles, a droplet that reaches its sink stays
+there, and the fluidic rules become one at-most-one per 2x2 window and cycle pair (two cells
+within one step of each other always share a 2x2 window, and two cells of a window always are
+within one step). The index arithmetic is numpy; Python only hands the finished clauses to
+CP-SAT. ``docs/cpsat.md`` derives the encoding and shows the measured figures.
+
+API (``time_limit`` is always a budget in CP-SAT *deterministic seconds*, plus a fixed charge
+per modelled state for building, :data:`BUILD_COST`; so the same seed and parameters give the
+same answer under any load; ``wall_cap`` is a wall-clock safety net, reported when it fires):
+
+* :class:`CPSATSolver` ``(*, seed=0, time_limit=10.0, workers=1, objective="latest",
+  strategy="deepening", horizon=None, hint=None, wall_cap=None)`` with ``get_params()`` and
+  ``solve(problem, sub, *, hint=None) -> SubproblemSolution`` (the solver seam);
+  :func:`solve_subproblem` is a thin function over it.
+* :func:`repair` ``(problem, sub, routes, free, horizon=None, *, seed=0, time_limit=1.0,
+  objective="latest", view=None) -> dict[int, list[Cell]] | None``: re-route the droplets
+  ``free`` (view droplet indices; both droplets of a 3-pin net are freed together) with every
+  other route of ``routes`` fixed, minimising the freed droplets' latest arrival, then the sum
+  of their arrivals (``objective="sum"``: the sum only), all by ``horizon``. Returns all routes
+  (the fixed ones unchanged), never worse than ``routes`` in that objective, or None when no
+  solution was found. :func:`repair_result` gives the same with status, bound and work.
+* :func:`lower_bound`, :func:`droplet_distances`: re-exported from :mod:`scheduler.bounds`.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (3, 0)), Net("b", ((3, 3),), (0, 3))))
->>> sol = solve_subproblem(Problem("p", 4, 4, (sub,), 20), sub, time_limit=5)
+>>> sol = CPSATSolver(time_limit=5).solve(Problem("p", 4, 4, (sub,), 20), sub)
 >>> sol.status, sol.latest_arrival, sol.bound
 ('optimal', 3, 3)
 """
@@ -18,6 +37,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +46,19 @@ from ortools.sat.python import cp_model
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
 from dmfb.validate import validate_subproblem
 from scheduler.bounds import UNREACHABLE, droplet_distances, lower_bound
-from scheduler.view import STEPS, TimeExpandedView
+from scheduler.view import STEPS, Reservations, TimeExpandedView
+
+__all__ = [
+    "BUILD_COST",
+    "CPSATSolver",
+    "RepairResult",
+    "UNREACHABLE",
+    "droplet_distances",
+    "lower_bound",
+    "repair",
+    "repair_result",
+    "solve_subproblem",
+]
 
 STATUS_NAMES = {
     cp_model.OPTIMAL: "optimal",
@@ -36,193 +68,405 @@ STATUS_NAMES = {
     cp_model.MODEL_INVALID: "unknown",
 }
 
+BUILD_COST = 5e-6
+"""Deterministic seconds charged per modelled state (an occupancy variable) for building a
+model: about the wall time per state of the builder on the reference machine, so that
+``time_limit`` bounds the whole call, building included, without reading a clock."""
 
-def _can_step(view: TimeExpandedView, start_block: np.ndarray | None, a: Cell, b: Cell) -> bool:
-    """May a droplet move (or stall) from ``a`` to ``b``? Only its own start block is open,
-    and only from inside it (the view's passable rule for a droplet leaving its module)."""
-    if not view.blocked[b]:
-        return True
-    return start_block is not None and bool(start_block[b]) and bool(start_block[a])
+SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
+"""CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
+(``benchmarks/cpsat_optimum.py``): the presolve's probing costs seconds on these small, tightly
+pruned models and finds little, and an LP relaxation does not help a pure feasibility model."""
+
+CELLS_PARAMETERS: dict[str, object] = {"cp_model_presolve": True, "linearization_level": 2}
+"""CP-SAT parameters of the used-cells minimisation: here the LP (with the level cuts of
+:func:`_add_cells_objective`) gives the lower bound; with several workers one is ``max_lp``."""
 
 
 # ---------------------------------------------------------------------------------------------
-# The model for one horizon.
+# Space-time cones.
+
+
+def _dilate(a: np.ndarray) -> np.ndarray:
+    """Stall or one orthogonal step, over the last two axes."""
+    out = a.copy()
+    out[..., 1:, :] |= a[..., :-1, :]
+    out[..., :-1, :] |= a[..., 1:, :]
+    out[..., :, 1:] |= a[..., :, :-1]
+    out[..., :, :-1] |= a[..., :, 1:]
+    return out
+
+
+@dataclass
+class _Space:
+    """The modelled droplets' states: ``live[i, t, x, y]`` for droplet ``drops[i]``."""
+
+    view: TimeExpandedView
+    drops: list[int]
+    horizon: int
+    live: np.ndarray
+    block: np.ndarray
+    """``block[i]``: the blockage droplet ``drops[i]`` starts in (it may leave it, not enter)."""
+    sinks: np.ndarray
+    """``sinks[i] = (x, y)``."""
+
+    @property
+    def size(self) -> int:
+        """The number of states (occupancy variables)."""
+        return int(self.live.sum())
+
+
+def _space(
+    view: TimeExpandedView,
+    drops: Sequence[int],
+    horizon: int,
+    deadline: int | None = None,
+    allowed: np.ndarray | None = None,
+) -> _Space:
+    """The states from which each droplet of ``drops`` can be at its sink by ``deadline``
+    (default ``horizon``) and stay there until ``horizon``, reachable from its source.
+
+    ``allowed[i, t]`` (optional) masks the states the fixed droplets leave droplet
+    ``drops[i]``; blockages are the view's (a droplet may leave its start module only).
+    """
+    drops = list(drops)
+    n, w, h = len(drops), view.width, view.height
+    deadline = horizon if deadline is None else min(deadline, horizon)
+    block = np.zeros((n, w, h), dtype=bool)
+    for i, d in enumerate(drops):
+        sb = view.start_block(d)
+        if sb is not None:
+            block[i] = sb
+    outside = ~view.blocked[None]
+    sinks = np.array([view.droplets[d].sink for d in drops], dtype=np.int64).reshape(n, 2)
+    srcs = np.array([view.droplets[d].source for d in drops], dtype=np.int64).reshape(n, 2)
+    ar = np.arange(n)
+    sink_mask = np.zeros((n, w, h), dtype=bool)
+    sink_mask[ar, sinks[:, 0], sinks[:, 1]] = True
+    ok = np.broadcast_to(outside | block, (horizon + 1, n, w, h)).transpose(1, 0, 2, 3).copy()
+    if allowed is not None:
+        ok &= allowed
+    ok[:, deadline:] &= sink_mask[:, None]
+    reach = np.zeros((n, horizon + 1, w, h), dtype=bool)
+    reach[ar, 0, srcs[:, 0], srcs[:, 1]] = ok[ar, 0, srcs[:, 0], srcs[:, 1]]
+    for t in range(1, horizon + 1):
+        prev = reach[:, t - 1]
+        at_sink = prev[ar, sinks[:, 0], sinks[:, 1]]
+        mov = prev.copy()
+        mov[ar, sinks[:, 0], sinks[:, 1]] = False  # rule 10: no leaving the sink
+        new = (_dilate(mov) & outside) | (_dilate(mov & block) & block)
+        new[ar, sinks[:, 0], sinks[:, 1]] |= at_sink
+        reach[:, t] = new & ok[:, t]
+    live = np.zeros_like(reach)
+    live[:, horizon] = reach[:, horizon] & sink_mask
+    for t in range(horizon - 1, -1, -1):
+        nxt = live[:, t + 1]
+        cand = _dilate(nxt & ~block) | (_dilate(nxt & block) & block)
+        cand[ar, sinks[:, 0], sinks[:, 1]] = nxt[ar, sinks[:, 0], sinks[:, 1]]
+        live[:, t] = reach[:, t] & cand
+    return _Space(view, drops, horizon, live, block, sinks)
+
+
+# ---------------------------------------------------------------------------------------------
+# The model.
 
 
 @dataclass
 class _Model:
-    """A CP-SAT model of one subproblem whose droplets all arrive by ``horizon``."""
+    """A CP-SAT model over the states of a :class:`_Space`."""
 
-    view: TimeExpandedView
-    horizon: int
+    space: _Space
     model: cp_model.CpModel = field(default_factory=cp_model.CpModel)
-    x: list[list[dict[Cell, cp_model.IntVar]]] = field(default_factory=list)
-    """``x[d][t][c]``: droplet d occupies cell c at cycle t (only reachable states exist)."""
-    arrived: list[cp_model.IntVar] = field(default_factory=list)
-    """``arrived[t - first]``: every droplet is at its sink by cycle t (monotone)."""
-    first: int = 0
-    used: dict[Cell, cp_model.IntVar] = field(default_factory=dict)
+    xv: list = field(default_factory=list)
+    """``xv[k]``: the literal of state k (states in ``np.nonzero(live)`` order)."""
+    xn: list = field(default_factory=list)
+    """``xn[k]``: its negation."""
+    idx: np.ndarray | None = None
+    """``idx[i, t, x, y]``: the state's number, or -1."""
+    sd: np.ndarray | None = None
+    st: np.ndarray | None = None
+    sx: np.ndarray | None = None
+    sy: np.ndarray | None = None
+    q: list = field(default_factory=list)
+    """Window-presence literals and their member states (for the hint)."""
+    q_members: list = field(default_factory=list)
     empty: str = ""
     """Why the model is trivially infeasible (some droplet has no path), or ''."""
     stats: dict[str, int] = field(default_factory=dict)
 
 
-def _window_corners(n: int) -> range:
-    return range(max(n - 1, 1))
-
-
-class OutOfTime(Exception):
-    """The time limit passed while a model was being built."""
-
-
-def _check_time(deadline_at: float | None) -> None:
-    if deadline_at is not None and time.perf_counter() >= deadline_at:
-        raise OutOfTime
-
-
-def build_model(
-    view: TimeExpandedView,
-    horizon: int,
-    *,
-    latest_objective: bool = False,
-    cells_objective: bool = False,
-    deadline_at: float | None = None,
+def _build(
+    space: _Space,
+    objective: str | None = None,
+    cells: bool = False,
+    dists: list | None = None,
 ) -> _Model:
-    """Build the occupancy model in which every droplet is parked at its sink by ``horizon``.
-
-    Raises :class:`OutOfTime` once ``time.perf_counter()`` passes ``deadline_at``.
-    """
-    m = _Model(view, horizon)
+    """Flow, sink, merge and fluidic constraints over ``space``; ``objective`` ``"latest"``
+    (then the sum of arrivals) or ``"sum"``; ``cells``: minimise the used cells."""
+    m = _Model(space)
+    view, live = space.view, space.live
+    n = len(space.drops)
+    per = live.reshape(n, -1).any(axis=1)
+    if not per.all():
+        i = int(np.flatnonzero(~per)[0])
+        drop = view.droplets[space.drops[i]]
+        m.empty = (
+            f"droplet {space.drops[i]} of net {drop.net.name} cannot reach its sink "
+            f"{drop.sink} by cycle {space.horizon}"
+        )
+        return m
     model = m.model
-    drops = view.droplets
-    w, h = view.width, view.height
-    n_x = 0
-    dists = [droplet_distances(view, d) for d in range(len(drops))]
-    lb = 0
-    for d, drop in enumerate(drops):
-        fwd, _ = dists[d]
-        if not view.in_array(drop.sink) or fwd[drop.sink] > horizon:
-            m.empty = (
-                f"droplet {d} of net {drop.net.name} cannot reach its sink {drop.sink} "
-                f"by cycle {horizon}"
-            )
-            return m
-        lb = max(lb, int(fwd[drop.sink]))
-
-    # Occupancy variables, pruned by earliest arrival and latest departure.
-    for d, drop in enumerate(drops):
-        _check_time(deadline_at)
-        fwd, bwd = dists[d]
-        ok = (fwd < UNREACHABLE) & (bwd < UNREACHABLE) & (fwd + bwd <= horizon)
-        cells = [(int(cx), int(cy)) for cx, cy in zip(*np.nonzero(ok), strict=True)]
-        layers: list[dict[Cell, cp_model.IntVar]] = []
-        for t in range(horizon + 1):
-            layer = {}
-            for c in cells:
-                if fwd[c] <= t <= horizon - bwd[c]:
-                    layer[c] = model.new_bool_var(f"x{d}_{t}_{c[0]}_{c[1]}")
-            layers.append(layer)
-            n_x += len(layer)
-        m.x.append(layers)
-
-        block = view.start_block(d)
-        model.add(layers[0][drop.source] == 1)
-        for t in range(horizon + 1):
-            layer = layers[t]
-            model.add_exactly_one(layer.values())
-            if t == 0:
-                continue
-            prev = layers[t - 1]
-            for c, v in layer.items():
-                preds = []
-                for dx, dy in STEPS:
-                    a = (c[0] - dx, c[1] - dy)
-                    if a in prev and _can_step(view, block, a, c):
-                        preds.append(prev[a])
-                model.add_bool_or([v.negated(), *preds])
-            for a, v in prev.items():
-                succs = []
-                for dx, dy in STEPS:
-                    c = (a[0] + dx, a[1] + dy)
-                    if c in layer and _can_step(view, block, a, c):
-                        succs.append(layer[c])
-                model.add_bool_or([v.negated(), *succs])
-        # Rule 10: a droplet that reaches its sink stays there (also before the others arrive).
-        sink = drop.sink
-        for t in range(horizon):
-            if sink in layers[t]:
-                model.add_implication(layers[t][sink], layers[t + 1][sink])
-
-    # 3-pin nets: the two droplets may share cells; once they meet they move as one.
-    for n in range(len(view.sub.nets)):
-        ds = [d for d, drop in enumerate(drops) if drop.net_index == n]
-        if len(ds) != 2:
-            continue
-        a, b = (m.x[d] for d in ds)
-        merged_prev = None
-        for t in range(horizon + 1):
-            merged = model.new_bool_var(f"merged{n}_{t}")
-            if merged_prev is not None:
-                model.add_implication(merged_prev, merged)
-            merged_prev = merged
-            for c in set(a[t]) | set(b[t]):
-                va, vb = a[t].get(c), b[t].get(c)
-                if va is not None and vb is not None:
-                    model.add_bool_or([va.negated(), vb.negated(), merged])
-                    model.add_implication(va, vb).only_enforce_if(merged)
-                    model.add_implication(vb, va).only_enforce_if(merged)
-                else:
-                    model.add_implication(merged, (va if va is not None else vb).negated())
-        model.add(merged_prev == 1)
-
-    n_win = _add_fluidic(m, deadline_at)
-
-    if latest_objective:
-        m.first = lb
-        m.arrived = [model.new_bool_var(f"arrived{t}") for t in range(lb, horizon + 1)]
-        for i, t in enumerate(range(lb, horizon + 1)):
-            if i + 1 < len(m.arrived):
-                model.add_implication(m.arrived[i], m.arrived[i + 1])
-            for d, drop in enumerate(drops):
-                v = m.x[d][t].get(drop.sink)
-                model.add_implication(m.arrived[i], v if v is not None else model.new_constant(0))
-        model.add(m.arrived[-1] == 1)
-        # latest arrival T = horizon - sum(arrived[t] for t < horizon)
-        model.maximize(sum(m.arrived))
-    if cells_objective:
+    sd, st, sx, sy = np.nonzero(live)
+    size = len(sd)
+    m.sd, m.st, m.sx, m.sy = sd, st, sx, sy
+    idx = np.full(live.shape, -1, dtype=np.int64)
+    idx[sd, st, sx, sy] = np.arange(size)
+    m.idx = idx
+    m.xv = [model.new_bool_var("") for _ in range(size)]
+    m.xn = [v.negated() for v in m.xv]
+    _flow(m)
+    _merges(m)
+    n_win = _fluidic(m)
+    if objective is not None:
+        _arrival_objective(m, objective)
+    if cells:
         _add_cells_objective(m, dists)
-    m.stats = {"x": n_x, "windows": n_win, "cells": w * h}
+    m.stats = {"x": size, "windows": n_win}
     return m
 
 
-def _add_cells_objective(m: _Model, dists: list[tuple[np.ndarray, np.ndarray]]) -> None:
+def _flow(m: _Model) -> None:
+    """One cell per droplet and cycle; each state has a legal predecessor; sinks are final."""
+    sp, model, xv, xn = m.space, m.model, m.xv, m.xn
+    n, horizon = len(sp.drops), sp.horizon
+    w, h = sp.view.width, sp.view.height
+    sd, st, sx, sy, idx = m.sd, m.st, m.sx, m.sy, m.idx
+    counts = sp.live.reshape(n * (horizon + 1), -1).sum(axis=1)
+    bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        model.add_exactly_one(xv[a:b])
+    later = np.flatnonzero(st > 0)
+    ld, lt, lx, ly = sd[later], st[later], sx[later], sy[later]
+    kx, ky = sp.sinks[ld, 0], sp.sinks[ld, 1]
+    at_sink = (lx == kx) & (ly == ky)
+    in_block = sp.block[ld, lx, ly]
+    preds = np.full((len(later), len(STEPS)), -1, dtype=np.int64)
+    for j, (dx, dy) in enumerate(STEPS):
+        px, py = lx - dx, ly - dy
+        ok = (px >= 0) & (px < w) & (py >= 0) & (py < h)
+        pxc, pyc = np.clip(px, 0, w - 1), np.clip(py, 0, h - 1)
+        p = np.where(ok, idx[ld, lt - 1, pxc, pyc], -1)
+        # Entering the start module from outside, or leaving the sink, is no legal move.
+        bad = in_block & ~sp.block[ld, pxc, pyc]
+        bad |= (pxc == kx) & (pyc == ky) & ~at_sink
+        preds[:, j] = np.where(bad, -1, p)
+    for k, row in zip(later.tolist(), preds.tolist(), strict=True):
+        model.add_bool_or([xn[k], *(xv[p] for p in row if p >= 0)])
+    # Rule 10, stated directly for propagation (the predecessors above imply it).
+    ar = np.arange(n)
+    sink_idx = idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]  # (n, horizon + 1)
+    for i in range(n):
+        row = sink_idx[i].tolist()
+        for t in range(horizon):
+            if row[t] >= 0:
+                model.add_implication(xv[row[t]], xv[row[t + 1]])
+
+
+def _merges(m: _Model) -> None:
+    """3-pin nets: the two droplets may share cells; once they meet they move as one."""
+    sp, model, xv, xn = m.space, m.model, m.xv, m.xn
+    view = sp.view
+    by_net: dict[int, list[int]] = {}
+    for i, d in enumerate(sp.drops):
+        by_net.setdefault(view.droplets[d].net_index, []).append(i)
+    for net, pair in by_net.items():
+        if len(pair) != 2:
+            continue
+        ia, ib = (m.idx[i] for i in pair)
+        merged = [model.new_bool_var(f"merged{net}_{t}") for t in range(sp.horizon + 1)]
+        for t in range(sp.horizon):
+            model.add_implication(merged[t], merged[t + 1])
+        model.add(merged[-1] == 1)
+        both = (ia >= 0) & (ib >= 0)
+        for t, x, y in zip(*np.nonzero(both), strict=True):
+            va, vb = int(ia[t, x, y]), int(ib[t, x, y])
+            model.add_bool_or([xn[va], xn[vb], merged[t]])
+            model.add_implication(xv[va], xv[vb]).only_enforce_if(merged[t])
+            model.add_implication(xv[vb], xv[va]).only_enforce_if(merged[t])
+        for arr, other in ((ia, ib), (ib, ia)):
+            for t, x, y in zip(*np.nonzero((arr >= 0) & (other < 0)), strict=True):
+                model.add_implication(merged[int(t)], xn[int(arr[t, x, y])])
+
+
+def _fluidic(m: _Model) -> int:
+    """Static and dynamic fluidic rules as one at-most-one per 2x2 window and cycle pair.
+
+    For window W and cycles (t, t+1), ``q[W, t, n]``: net n has a droplet in W at t or t+1
+    (one enforced clause: not q -> none of those states). At most one net may be present.
+    Droplets bound for the same waste reservoir are exempt from each other while both are in
+    the 3x3 box around it: in the windows that touch such a box the group counts as one entity
+    and, within the group, only a presence outside the box excludes the other nets. Returns
+    the number of at-most-ones added.
+    """
+    sp, model, xn = m.space, m.model, m.xn
+    view = sp.view
+    w, h, horizon = view.width, view.height, sp.horizon
+    nets = np.array([view.droplets[d].net_index for d in sp.drops], dtype=np.int64)
+    if len(set(nets.tolist())) < 2:
+        return 0
+    n_nets = int(nets.max()) + 1
+    nwx, nwy = max(w - 1, 1), max(h - 1, 1)
+    n_pairs = max(horizon, 1)
+    sd, st, sx, sy = m.sd, m.st, m.sx, m.sy
+    sn = nets[sd]
+    keys, states = [], []
+    for ox in (0, 1):
+        wx = sx - ox
+        for oy in (0, 1):
+            wy = sy - oy
+            for ot in (0, 1):
+                t0 = st - ot
+                ok = (wx >= 0) & (wx < nwx) & (wy >= 0) & (wy < nwy) & (t0 >= 0) & (t0 < n_pairs)
+                wk = (t0[ok] * nwx + wx[ok]) * nwy + wy[ok]
+                keys.append(wk * n_nets + sn[ok])
+                states.append(np.flatnonzero(ok))
+    key = np.concatenate(keys)
+    state = np.concatenate(states)
+    # Only windows (and cycle pairs) where two nets can both be present need a constraint.
+    ukey = np.unique(key)
+    uwk, n_in = np.unique(ukey // n_nets, return_counts=True)
+    keep = np.isin(key // n_nets, uwk[n_in >= 2])
+    key, state = key[keep], state[keep]
+    order = np.argsort(key, kind="stable")
+    key, state = key[order], state[order]
+    if len(key) == 0:
+        return 0
+    starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+    ukey = key[starts]
+    bounds = [*starts.tolist(), len(key)]
+    members = [state[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    q = [model.new_bool_var("") for _ in range(len(ukey))]
+    for lit, mem in zip(q, members, strict=True):
+        model.add_bool_and([xn[s] for s in mem.tolist()]).only_enforce_if(lit.negated())
+    m.q, m.q_members = q, members
+
+    # Waste groups: nets bound for one waste reservoir, with the windows touching its box.
+    groups: dict[Cell, set[int]] = {}
+    for d in sp.drops:
+        drop = view.droplets[d]
+        if drop.net.to_waste:
+            groups.setdefault(drop.sink, set()).add(drop.net_index)
+    special = {g: nets_g for g, nets_g in groups.items() if len(nets_g) >= 2}
+
+    uw = ukey // n_nets
+    unet = (ukey % n_nets).tolist()
+    wstarts = np.flatnonzero(np.concatenate([[True], uw[1:] != uw[:-1]])).tolist()
+    wends = [*wstarts[1:], len(ukey)]
+    count = 0
+    for a, b in zip(wstarts, wends, strict=True):
+        wk = int(uw[a])
+        wxy = wk % (nwx * nwy)
+        wx, wy = divmod(wxy, nwy)
+        touched = [
+            g
+            for g in special
+            if g[0] - 2 <= wx <= g[0] + 1
+            and g[1] - 2 <= wy <= g[1] + 1
+            and sum(unet[k] in special[g] for k in range(a, b)) >= 2
+        ]
+        if not touched:
+            model.add_at_most_one(q[a:b])
+            count += 1
+            continue
+        entities = []
+        grouped: dict[Cell, list[int]] = {g: [] for g in touched}
+        for k in range(a, b):
+            g = next((g for g in touched if unet[k] in special[g]), None)
+            if g is None:
+                entities.append(q[k])
+            else:
+                grouped[g].append(k)
+        for g, ks in grouped.items():
+            ent = model.new_bool_var("")
+            model.add_bool_and([q[k].negated() for k in ks]).only_enforce_if(ent.negated())
+            entities.append(ent)
+            for ka in ks:
+                mem = members[ka]
+                out = mem[(np.abs(sx[mem] - g[0]) > 1) | (np.abs(sy[mem] - g[1]) > 1)]
+                if len(out) == 0:
+                    continue
+                if len(out) == len(mem):
+                    q_out = q[ka]
+                else:
+                    q_out = model.new_bool_var("")
+                    model.add_bool_and([xn[s] for s in out.tolist()]).only_enforce_if(
+                        q_out.negated()
+                    )
+                for kb in ks:
+                    if unet[kb] != unet[ka]:
+                        model.add_bool_or([q_out.negated(), q[kb].negated()])
+        if len(entities) >= 2:
+            model.add_at_most_one(entities)
+            count += 1
+    return count
+
+
+def _arrival_objective(m: _Model, objective: str) -> None:
+    """Maximise the cycles spent parked: ``"latest"`` (weighted first, through one 'all
+    arrived by t' literal per cycle) then the sum of arrivals, or ``"sum"`` only."""
+    sp, model, xv = m.space, m.model, m.xv
+    n, horizon = len(sp.drops), sp.horizon
+    ar = np.arange(n)
+    sink_idx = m.idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]  # (n, horizon + 1)
+    sink_lits = [xv[k] for k in sink_idx[sink_idx >= 0].tolist()]
+    terms, coeffs = list(sink_lits), [1] * len(sink_lits)
+    if objective == "latest":
+        big = n * (horizon + 1) + 1
+        prev = None
+        for t in np.flatnonzero((sink_idx >= 0).all(axis=0)).tolist():
+            a = model.new_bool_var(f"arrived{t}")
+            for k in sink_idx[:, t].tolist():
+                model.add_implication(a, xv[k])
+            if prev is not None:
+                model.add_implication(prev, a)
+            prev = a
+            terms.append(a)
+            coeffs.append(big)
+    model.maximize(cp_model.LinearExpr.weighted_sum(terms, coeffs))
+
+
+def _add_cells_objective(m: _Model, dists: list | None) -> None:
     """Minimise the used cells (sources and sinks of the subproblem's nets not counted).
 
     ``visit[d, c]``: droplet d occupies c at some cycle; ``used[c]``: some droplet does. A
     route must cross every BFS distance level between its source and its sink, so each level
     holds a visited cell: these cuts give the LP relaxation a usable lower bound.
     """
-    model, view = m.model, m.view
+    sp, model = m.space, m.model
+    view = sp.view
     pins = {c for net in view.sub.nets for c in (*net.sources, net.sink)}
-    for d, drop in enumerate(view.droplets):
-        visit: dict[Cell, cp_model.IntVar] = {}
-        for layer in m.x[d]:
-            for c, v in layer.items():
-                if c in pins:
-                    continue
-                vis = visit.get(c)
-                if vis is None:
-                    vis = visit[c] = model.new_bool_var(f"visit{d}_{c[0]}_{c[1]}")
-                    u = m.used.get(c)
-                    if u is None:
-                        u = m.used[c] = model.new_bool_var(f"used{c[0]}_{c[1]}")
-                    model.add_implication(vis, u)
-                model.add_implication(v, vis)
+    used_by: dict[Cell, list] = {}
+    for i, d in enumerate(sp.drops):
+        drop = view.droplets[d]
+        sel = np.flatnonzero(m.sd == i)
+        cells_i = sorted({(int(x), int(y)) for x, y in zip(m.sx[sel], m.sy[sel], strict=True)})
+        visit: dict[Cell, object] = {}
+        for c in cells_i:
+            if c in pins:
+                continue
+            ks = m.idx[i, :, c[0], c[1]]
+            vis = visit[c] = model.new_bool_var("")
+            model.add_bool_and([m.xn[k] for k in ks[ks >= 0].tolist()]).only_enforce_if(
+                vis.negated()
+            )
+            used_by.setdefault(c, []).append(vis)
+        if dists is None:
+            continue
         fwd, bwd = dists[d]
         total = int(fwd[drop.sink])
         for dist in (fwd, bwd):
-            levels: dict[int, list] = {}
-            for c in set(visit) | {c for layer in m.x[d] for c in layer if c in pins}:
+            levels: dict[int, list[Cell]] = {}
+            for c in cells_i:
                 k = int(dist[c])
                 if 0 < k < total:
                     levels.setdefault(k, []).append(c)
@@ -230,199 +474,167 @@ def _add_cells_objective(m: _Model, dists: list[tuple[np.ndarray, np.ndarray]]) 
                 if any(c in pins for c in cells):
                     continue  # a pin may serve as the crossing, free of charge
                 model.add(sum(visit[c] for c in cells) >= 1)
-    model.minimize(sum(m.used.values()))
+    used = []
+    for vis in used_by.values():
+        u = model.new_bool_var("")
+        model.add_bool_and([v.negated() for v in vis]).only_enforce_if(u.negated())
+        used.append(u)
+    model.minimize(sum(used))
 
 
-def _or_lit(model: cp_model.CpModel, lits: list, name: str):
-    """A literal implied by each of ``lits`` (the literal itself when there is one)."""
-    if len(lits) == 1:
-        return lits[0]
-    p = model.new_bool_var(name)
-    for v in lits:
-        model.add_implication(v, p)
-    return p
+def _hint(m: _Model, routes: dict[int, Sequence[Cell]]) -> bool:
+    """Hint the routes of the modelled droplets (a dict by view droplet index); False if some
+    route leaves the model's states (then nothing is hinted)."""
+    sp = m.space
+    on = np.zeros(len(m.xv), dtype=bool)
+    t_all = np.arange(sp.horizon + 1)
+    for i, d in enumerate(sp.drops):
+        r = routes.get(d)
+        if r is None:
+            return False
+        pos = np.asarray(r, dtype=np.int64).reshape(-1, 2)
+        pos = pos[np.minimum(t_all, len(pos) - 1)]
+        k = m.idx[i, t_all, pos[:, 0], pos[:, 1]]
+        if (k < 0).any():
+            return False
+        on[k] = True
+    for v, val in zip(m.xv, on.tolist(), strict=True):
+        m.model.add_hint(v, val)
+    for lit, mem in zip(m.q, m.q_members, strict=True):
+        m.model.add_hint(lit, bool(on[mem].any()))
+    return True
 
 
-def _add_fluidic(m: _Model, deadline_at: float | None = None) -> int:
-    """Static and dynamic fluidic rules as one at-most-one per 2x2 window and cycle pair.
-
-    For window W and cycles (t, t+1), each net (or waste group) present in W at t or t+1 is one
-    entity; at most one entity may be present. Droplets bound for the same waste reservoir are
-    exempt from each other while both are in the 3x3 box around it, so within a group only
-    presences outside that box exclude each other. Returns the number of constraints added.
-    """
-    view, model, horizon = m.view, m.model, m.horizon
-    drops = view.droplets
-    nets = view.sub.nets
-    wx_range, wy_range = _window_corners(view.width), _window_corners(view.height)
-
-    # Waste groups: nets bound for the same waste reservoir.
-    group_of: dict[int, Cell] = {}
-    for n, net in enumerate(nets):
-        if net.to_waste:
-            group_of[n] = net.sink
-
-    def windows_of(c: Cell) -> list[tuple[int, int]]:
-        out = []
-        for wx in (c[0] - 1, c[0]):
-            if wx not in wx_range:
-                continue
-            for wy in (c[1] - 1, c[1]):
-                if wy in wy_range:
-                    out.append((wx, wy))
-        return out
-
-    # pres[(W, t)][(n, inside)] = list of x literals of net n in W at t; ``inside``: in the box
-    # of the net's waste reservoir.
-    pres: dict[tuple[tuple[int, int], int], dict[tuple[int, bool], list]] = {}
-    for d, drop in enumerate(drops):
-        n = drop.net_index
-        box = group_of.get(n)
-        for t in range(horizon + 1):
-            for c, v in m.x[d][t].items():
-                inside = box is not None and max(abs(c[0] - box[0]), abs(c[1] - box[1])) <= 1
-                for win in windows_of(c):
-                    pres.setdefault((win, t), {}).setdefault((n, inside), []).append(v)
-
-    p_cache: dict[tuple, object] = {}
-
-    def p_lit(win, t, key):
-        k = (win, t, key)
-        if k not in p_cache:
-            lits = pres.get((win, t), {}).get(key)
-            p_cache[k] = None if not lits else _or_lit(model, lits, f"p{key}_{win}_{t}")
-        return p_cache[k]
-
-    count = 0
-    pairs = [(t, t + 1) for t in range(horizon)] if horizon > 0 else [(0, 0)]
-    wins = {win for win, _ in pres}
-    for i, win in enumerate(wins):
-        if i % 64 == 0:
-            _check_time(deadline_at)
-        for t0, t1 in pairs:
-            keys = set(pres.get((win, t0), {})) | set(pres.get((win, t1), {}))
-            if len({n for n, _ in keys}) < 2:
-                continue
-            # q[key]: net n present in W (inside / outside its box) at t0 or t1.
-            q = {}
-            for key in keys:
-                lits = [p for p in (p_lit(win, t0, key), p_lit(win, t1, key)) if p is not None]
-                if t0 == t1:
-                    lits = lits[:1]
-                q[key] = _or_lit(model, lits, f"q{key}_{win}_{t0}")
-            entities = []
-            by_group: dict[Cell, list[tuple[int, bool]]] = {}
-            for key in keys:
-                g = group_of.get(key[0])
-                if g is None:
-                    entities.append(q[key])
-                else:
-                    by_group.setdefault(g, []).append(key)
-            for g, gkeys in by_group.items():
-                members = {n for n, _ in gkeys}
-                if len(members) == 1:
-                    entities.append(_or_lit(model, [q[k] for k in gkeys], f"g{g}_{win}_{t0}"))
-                    continue
-                entities.append(_or_lit(model, [q[k] for k in gkeys], f"g{g}_{win}_{t0}"))
-                # Within a group, only a presence outside the box conflicts with another net.
-                for ka in gkeys:
-                    if ka[1]:
-                        continue
-                    for kb in gkeys:
-                        if kb[0] != ka[0] and (kb[1] or kb[0] > ka[0]):
-                            model.add_bool_or([q[ka].negated(), q[kb].negated()])
-                            count += 1
-            if len(entities) >= 2:
-                model.add_at_most_one(entities)
-                count += 1
-    return count
+def _extract(m: _Model, solver: cp_model.CpSolver) -> dict[int, list[Cell]]:
+    """The routes (by view droplet index) of the solver's solution, each up to its arrival."""
+    sp = m.space
+    first = m.xv[0].index
+    vals = np.asarray(solver.response_proto.solution, dtype=np.int64)[first : first + len(m.xv)]
+    on = np.flatnonzero(vals)
+    out: dict[int, list[Cell]] = {}
+    for i, d in enumerate(sp.drops):
+        sel = on[m.sd[on] == i]
+        cells = list(zip(m.sx[sel].tolist(), m.sy[sel].tolist(), strict=True))
+        sink = tuple(sp.sinks[i].tolist())
+        out[d] = cells[: cells.index(sink) + 1]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
-# Solving.
+# Budgets and solves.
 
 
-def _hint(m: _Model, hint: SubproblemSolution | None) -> None:
-    """Add a solution hint from another router's routes (matched by net name and source)."""
-    if hint is None or not hint.routed:
-        return
-    routes = {(r.net, tuple(r.source)): r for r in hint.droplets}
-    for d, drop in enumerate(m.view.droplets):
-        r = routes.get((drop.net.name, drop.source))
-        if r is None:
-            continue
-        for t, layer in enumerate(m.x[d]):
-            pos = tuple(r.at(t))
-            for c, v in layer.items():
-                m.model.add_hint(v, c == pos)
+class _Clock:
+    """The deterministic budget (CP-SAT deterministic seconds plus build charges) and the
+    wall-clock safety cap."""
+
+    def __init__(self, seconds: float, wall_cap: float | None):
+        self.left = max(float(seconds), 0.0)
+        self.spent = 0.0
+        self.wall_end = None if wall_cap is None else time.perf_counter() + wall_cap
+        self.wall_cap = wall_cap
+        self.wall_fired = False
+
+    def charge(self, seconds: float) -> None:
+        """Spend ``seconds`` of deterministic time."""
+        self.spent += seconds
+        self.left = max(self.left - seconds, 0.0)
+
+    def wall_left(self) -> float:
+        """Seconds of wall time left under the cap (infinite without one)."""
+        return math.inf if self.wall_end is None else self.wall_end - time.perf_counter()
+
+    def out(self) -> bool:
+        """True once the budget or the cap is spent (noting when it was the cap)."""
+        if self.wall_left() <= 0:
+            self.wall_fired = True
+        return self.left <= 0 or self.wall_fired
 
 
-def _extract(m: _Model, solver: cp_model.CpSolver) -> list[DropletRoute]:
-    routes = []
-    for d, drop in enumerate(m.view.droplets):
-        cells: list[Cell] = []
-        for layer in m.x[d]:
-            cell = next(c for c, v in layer.items() if solver.boolean_value(v))
-            cells.append(cell)
-            if cell == drop.sink:
-                break
-        routes.append(DropletRoute(drop.net.name, drop.source, drop.sink, cells))
-    return routes
-
-
-SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
-"""CP-SAT parameters of the feasibility solves (per latest arrival T). Measured
-(``benchmarks/cpsat_optimum.py``): the presolve's probing costs seconds on these small, tightly
-pruned models and finds little, and an LP relaxation does not help a pure feasibility model."""
-
-CELLS_PARAMETERS: dict[str, object] = {"cp_model_presolve": True, "linearization_level": 2}
-"""CP-SAT parameters of the used-cells minimisation: here the LP (with the level cuts of
-:func:`_add_cells_objective`) gives the lower bound; the full-problem worker is ``max_lp``
-(the ``default_lp`` worker of a 2-worker portfolio would not linearise the implications)."""
-
-
-def _solver(time_limit: float, workers: int, seed: int, cells: bool = False) -> cp_model.CpSolver:
+def _solver(clock: _Clock, workers: int, seed: int, params: dict) -> cp_model.CpSolver:
     solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = max(time_limit, 0.01)
-    solver.parameters.num_workers = workers
-    solver.parameters.random_seed = seed
-    for key, value in (CELLS_PARAMETERS if cells else SOLVER_PARAMETERS).items():
-        setattr(solver.parameters, key, value)
-    if cells and workers > 1:
-        solver.parameters.subsolvers.append("max_lp")
+    p = solver.parameters
+    p.max_deterministic_time = max(clock.left, 1e-6)
+    wall = clock.wall_left()
+    if math.isfinite(wall):
+        p.max_time_in_seconds = max(wall, 0.01)
+    p.num_workers = workers
+    if workers > 1:
+        p.interleave_search = True  # deterministic with several workers
+    p.random_seed = seed
+    p.catch_sigint_signal = False  # Ctrl-C reaches Python
+    for key, value in params.items():
+        setattr(p, key, value)
+    if workers > 1 and params is CELLS_PARAMETERS:
+        p.subsolvers.append("max_lp")
     return solver
+
+
+def _run(m: _Model, clock: _Clock, workers: int, seed: int, params: dict):
+    """Solve ``m`` within the clock; returns ``(status, solver)`` and charges its time."""
+    solver = _solver(clock, workers, seed, params)
+    status = STATUS_NAMES[solver.solve(m.model)]
+    clock.charge(solver.deterministic_time)
+    if status == "unknown" and clock.wall_left() <= 0:
+        clock.wall_fired = True
+    return status, solver
 
 
 @dataclass
 class _Outcome:
     status: str
-    routes: list[DropletRoute] | None
+    routes: dict[int, list[Cell]] | None
     bound: int | None
     cells: int | None = None
     cells_bound: int | None = None
     log: list[str] = field(default_factory=list)
 
 
-def _solve_feasible(view, horizon, deadline_at, workers, seed, hint, cells=False) -> _Outcome:
-    """Is there a routing with every droplet parked by ``horizon``? (optionally fewest cells)"""
-    try:
-        m = build_model(view, horizon, cells_objective=cells, deadline_at=deadline_at)
-    except OutOfTime:
-        return _Outcome("unknown", None, None, log=[f"T={horizon}: out of time building"])
+def _out_of(clock: _Clock) -> str:
+    if clock.wall_fired:
+        return f"wall-clock safety cap of {clock.wall_cap:g} s fired"
+    return "out of budget"
+
+
+def _solve_at(
+    view: TimeExpandedView,
+    horizon: int,
+    clock: _Clock,
+    workers: int,
+    seed: int,
+    hint: dict[int, list[Cell]] | None,
+    cells: bool = False,
+    objective: str | None = None,
+) -> _Outcome:
+    """Is there a routing with every droplet parked by ``horizon``? (fewest cells with
+    ``cells``; earliest arrivals with ``objective``)."""
+    drops = list(range(len(view.droplets)))
+    space = _space(view, drops, horizon)
+    cost = BUILD_COST * space.size
+    if cost > clock.left or clock.out():
+        clock.charge(clock.left)
+        return _Outcome("unknown", None, None, log=[f"T={horizon}: {_out_of(clock)} (model)"])
+    dists = [droplet_distances(view, d) for d in drops] if cells else None
+    m = _build(space, objective=objective, cells=cells, dists=dists)
+    clock.charge(cost)
     if m.empty:
-        return _Outcome("infeasible", None, None, log=[m.empty])
-    _hint(m, hint)
-    solver = _solver(deadline_at - time.perf_counter(), workers, seed, cells)
-    st = STATUS_NAMES[solver.solve(m.model)]
+        return _Outcome("infeasible", None, None, log=[f"T={horizon}: {m.empty}"])
+    if hint is not None:
+        _hint(m, hint)
+    params = CELLS_PARAMETERS if cells else SOLVER_PARAMETERS
+    st, solver = _run(m, clock, workers, seed, params)
     out = _Outcome(st, _extract(m, solver) if st in ("optimal", "feasible") else None, None)
     if cells and out.routes is not None:
         out.cells = round(solver.objective_value)
         out.cells_bound = round(solver.best_objective_bound)
-    out.log.append(f"T={horizon}: {st} ({solver.wall_time:.2f}s, {m.stats['x']} x-vars)")
+    what = st if st != "unknown" else f"unknown, {_out_of(clock)}"
+    out.log.append(
+        f"T={horizon}: {what} ({solver.deterministic_time:.2f} det s, {m.stats['x']} x-vars)"
+    )
     return out
 
 
-def _deepening(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _Outcome:
+def _deepening(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome:
     """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal.
 
     ``known``: legal routes (checked by the validator) with latest arrival ``ub``, e.g. the
@@ -432,11 +644,11 @@ def _deepening(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _O
     for t in range(lb, ub + 1):
         if t == ub and known is not None:
             log.append(f"T={t}: the hint (legal, checked by the validator)")
-            return _Outcome("optimal", list(known), t, log=log)
-        if time.perf_counter() >= deadline_at:
-            log.append(f"T={t}: out of time")
+            return _Outcome("optimal", known, t, log=log)
+        if clock.out():
+            log.append(f"T={t}: {_out_of(clock)}")
             return _Outcome("unknown", None, t, log=log)
-        out = _solve_feasible(view, t, deadline_at, workers, seed, hint)
+        out = _solve_at(view, t, clock, workers, seed, hint)
         log += out.log
         if out.status == "infeasible":
             continue
@@ -446,26 +658,199 @@ def _deepening(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _O
     return _Outcome("infeasible", None, ub + 1, log=log)
 
 
-def _direct(view, lb, ub, deadline_at, workers, seed, hint, known=None) -> _Outcome:
-    """One model with horizon ``ub`` that minimises the latest arrival."""
-    try:
-        m = build_model(view, ub, latest_objective=True, deadline_at=deadline_at)
-    except OutOfTime:
-        return _Outcome("unknown", None, lb, log=[f"T<={ub}: out of time building"])
-    if m.empty:
-        return _Outcome("infeasible", None, ub + 1, log=[m.empty])
-    _hint(m, hint)
-    solver = _solver(deadline_at - time.perf_counter(), workers, seed)
-    st = STATUS_NAMES[solver.solve(m.model)]
-    log = [f"direct T<={ub}: {st} ({solver.wall_time:.2f}s, {m.stats['x']} x-vars)"]
-    if st in ("optimal", "feasible"):
-        bound = ub - round(solver.best_objective_bound) + 1
-        return _Outcome(st, _extract(m, solver), max(bound, lb), log=log)
-    if st == "infeasible":
-        return _Outcome(st, None, ub + 1, log=log)
-    obj_bound = solver.best_objective_bound
-    bound = ub - round(obj_bound) + 1 if math.isfinite(obj_bound) else lb
-    return _Outcome(st, None, max(lb, min(bound, ub)), log=log)
+def _direct(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome:
+    """One model with horizon ``ub`` that minimises the latest arrival (then their sum)."""
+    out = _solve_at(view, ub, clock, workers, seed, hint, objective="latest")
+    if out.status == "infeasible":
+        out.bound = ub + 1
+        return out
+    if out.routes is None:
+        out.bound = lb
+        return out
+    latest = max(len(r) - 1 for r in out.routes.values())
+    out.bound = latest if out.status == "optimal" else lb
+    return out
+
+
+def _routes_by_index(view: TimeExpandedView, sol: SubproblemSolution | None):
+    """A routed solution's routes by view droplet index (matched by net name and source)."""
+    if sol is None or not sol.routed:
+        return None
+    by_key = {(r.net, tuple(r.source)): list(map(tuple, r.route)) for r in sol.droplets}
+    out = {}
+    for d, drop in enumerate(view.droplets):
+        r = by_key.get((drop.net.name, drop.source))
+        if r is None:
+            return None
+        out[d] = r
+    return out
+
+
+def _astar_hint(problem: Problem, sub: Subproblem, seed: int) -> SubproblemSolution | None:
+    """The prioritised A* solution of ``sub`` (None if it finds none)."""
+    from scheduler.api import route  # the scheduler imports this module lazily
+
+    sol = route(problem, router="astar", seed=seed, subproblems=[sub.index]).subproblems[0]
+    return sol if sol.routed else None
+
+
+class CPSATSolver:
+    """The exact router: minimal latest arrival T (then, with ``objective="cells"``, the fewest
+    used cells at that T), proven by CP-SAT.
+
+    * ``seed``: CP-SAT's random seed;
+    * ``time_limit``: the budget in CP-SAT deterministic seconds over all solves, plus
+      :data:`BUILD_COST` per modelled state for building (default 10);
+    * ``workers``: CP-SAT workers (default 1; with more, ``interleave_search`` keeps the
+      answer deterministic);
+    * ``objective``: ``"latest"`` or ``"cells"`` (then fewest cells, sources and sinks not
+      counted, as the benchmarks count);
+    * ``strategy``: ``"deepening"`` (feasibility per T from the lower bound up; measured
+      faster) or ``"direct"`` (one model that minimises T);
+    * ``horizon``: the last cycle considered (default: the view's, i.e. the timing constraint,
+      or ``4 * (width + height)`` where that is looser); ``latest``: take T <= ``latest`` as
+      given and skip the first stage (with ``objective="cells"``);
+    * ``hint``: ``"astar"`` to start from the prioritised A* solution (an upper bound and a
+      solution hint), or None;
+    * ``wall_cap``: a wall-clock safety net in seconds (default ``60 + 10 * time_limit``);
+      when it fires the result's ``reason`` says so and the answer may depend on the machine.
+
+    ``solve`` returns a :class:`~dmfb.model.SubproblemSolution` whose ``status`` is "optimal",
+    "feasible" (a solution, not proven), "infeasible" (none within the horizon) or "unknown",
+    whose ``bound`` is the proven lower bound on T and ``work`` the deterministic seconds spent.
+    """
+
+    name = "cpsat"
+
+    def __init__(
+        self,
+        *,
+        seed: int = 0,
+        time_limit: float = 10.0,
+        workers: int = 1,
+        objective: str = "latest",
+        strategy: str = "deepening",
+        horizon: int | None = None,
+        latest: int | None = None,
+        hint: str | None = None,
+        wall_cap: float | None = None,
+    ):
+        if objective not in ("latest", "cells"):
+            raise ValueError(f"objective must be 'latest' or 'cells', not {objective!r}")
+        if strategy not in ("deepening", "direct"):
+            raise ValueError(f"strategy must be 'deepening' or 'direct', not {strategy!r}")
+        if hint not in (None, "astar"):
+            raise ValueError(f"hint must be None or 'astar', not {hint!r}")
+        if not time_limit >= 0:
+            raise ValueError(f"time_limit must be >= 0, not {time_limit}")
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, not {workers}")
+        self.seed = seed
+        self.time_limit = float(time_limit)
+        self.workers = workers
+        self.objective = objective
+        self.strategy = strategy
+        self.horizon = horizon
+        self.latest = latest
+        self.hint = hint
+        self.wall_cap = wall_cap
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style)."""
+        names = "seed time_limit workers objective strategy horizon latest hint wall_cap"
+        return {k: getattr(self, k) for k in names.split()}
+
+    def solve(
+        self, problem: Problem, sub: Subproblem, *, hint: SubproblemSolution | None = None
+    ) -> SubproblemSolution:
+        """Route ``sub`` exactly; ``hint``: a routed solution to start from (overrides the
+        ``hint`` parameter)."""
+        cpu0 = time.process_time()
+        cap = 60.0 + 10.0 * self.time_limit if self.wall_cap is None else self.wall_cap
+        clock = _Clock(self.time_limit, cap)
+        pre = ""
+        if hint is None and self.hint == "astar":
+            hint = _astar_hint(problem, sub, self.seed)
+            pre = f"A* hint T={hint.latest_arrival}" if hint is not None else "no A* hint"
+        out = self._solve(problem, sub, clock, hint)
+        if pre:
+            out.reason = f"{pre}; {out.reason}" if out.reason else pre
+        out.cpu_time = time.process_time() - cpu0
+        out.work = round(clock.spent, 6)
+        return out
+
+    def _solve(self, problem, sub, clock: _Clock, hint) -> SubproblemSolution:
+        view = TimeExpandedView(problem, sub, self.horizon)
+        cap = view.horizon
+        lb = lower_bound(problem, sub, view)
+        workers, seed = self.workers, self.seed
+
+        def result(status, routes, bound, reason="") -> SubproblemSolution:
+            droplets = []
+            if routes is not None:
+                for d, drop in enumerate(view.droplets):
+                    droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, routes[d]))
+            return SubproblemSolution(
+                index=sub.index,
+                routed=routes is not None,
+                droplets=droplets,
+                reason=reason,
+                status=status,
+                bound=bound,
+            )
+
+        if lb is None:
+            return result("infeasible", None, None, "some droplet cannot reach its sink at all")
+        if self.latest is not None:
+            cap = min(cap, self.latest)
+        if lb > cap:
+            return result(
+                "infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}"
+            )
+        ub = cap
+        hint_routes = _routes_by_index(view, hint)
+        known = None
+        if hint_routes is not None and lb <= hint.latest_arrival <= cap:
+            ub = hint.latest_arrival
+            if not validate_subproblem(problem, sub, hint.droplets):
+                known = hint_routes
+
+        if self.latest is not None and self.objective == "cells":
+            out = _Outcome("optimal", None, None)
+            t_opt, t_status, t_bound = self.latest, "given", None
+        else:
+            run = _deepening if self.strategy == "deepening" else _direct
+            out = run(view, lb, ub, clock, workers, seed, hint_routes, known)
+            if out.routes is None and ub < cap and out.status == "infeasible":
+                # Nothing up to the hint's latest arrival: the hint breaks a rule. Search on.
+                more = run(view, ub + 1, cap, clock, workers, seed, None)
+                more.log = [*out.log, "the hint is not a legal routing", *more.log]
+                out = more
+            if out.routes is None and out.status == "unknown" and known is not None:
+                # Out of budget, but the hint is a legal routing: better than nothing, honest.
+                log = [*out.log, "returned the hint (checked by the validator)"]
+                out = _Outcome("feasible", known, out.bound, log=log)
+            reason = "; ".join(out.log)
+            if out.routes is None:
+                if out.status == "infeasible":
+                    reason = f"no routing with latest arrival <= {cap}: " + reason
+                return result(out.status, None, out.bound, reason)
+            if self.objective == "latest":
+                return result(out.status, out.routes, out.bound, reason)
+            t_opt = max(len(r) - 1 for r in out.routes.values())
+            t_status, t_bound = out.status, out.bound
+            hint_routes = out.routes
+
+        cells_out = _solve_at(view, t_opt, clock, workers, seed, hint_routes, cells=True)
+        log = [*out.log, *(f"cells {s}" for s in cells_out.log)]
+        if cells_out.routes is None:
+            if t_status == "given":
+                return result(cells_out.status, None, None, "; ".join(log))
+            return result("feasible", out.routes, t_bound, "; ".join(log))
+        proven = cells_out.status == "optimal" and t_status in ("optimal", "given")
+        status = "optimal" if proven else "feasible"
+        log.append(f"cells {cells_out.cells} (bound {cells_out.cells_bound})")
+        return result(status, cells_out.routes, t_bound, "; ".join(log))
 
 
 def solve_subproblem(
@@ -476,98 +861,142 @@ def solve_subproblem(
     horizon: int | None = None,
     objective: str = "latest",
     latest: int | None = None,
-    workers: int = 2,
+    workers: int = 1,
     seed: int = 0,
     hint: SubproblemSolution | None = None,
     strategy: str = "deepening",
+    wall_cap: float | None = None,
 ) -> SubproblemSolution:
-    """Route ``sub`` exactly: minimal latest arrival, then (``objective="cells"``) fewest cells.
+    """Route ``sub`` exactly with a :class:`CPSATSolver` of these parameters (``hint``: a
+    routed solution to start from)."""
+    solver = CPSATSolver(
+        seed=seed,
+        time_limit=time_limit,
+        workers=workers,
+        objective=objective,
+        strategy=strategy,
+        horizon=horizon,
+        latest=latest,
+        wall_cap=wall_cap,
+    )
+    return solver.solve(problem, sub, hint=hint)
 
-    * ``horizon``: the last cycle considered (default: the view's, i.e. the timing constraint,
-      or ``4 * (width + height)`` when it is loose); no solution beyond it is sought.
-    * ``objective="latest"`` minimises the latest arrival T; ``"cells"`` then minimises the
-      used cells (sources and sinks excluded, as the benchmarks count) with T fixed.
-    * ``latest``: skip the first stage and take T <= ``latest`` as given (e.g. a known optimum).
-    * ``time_limit``: seconds of wall time over all solves; ``workers``/``seed``: CP-SAT's.
-    * ``hint``: a routed solution (e.g. from A*) used as a solution hint and an upper bound.
-    * ``strategy``: ``"deepening"`` (feasibility per T from the lower bound up; measured faster)
-      or ``"direct"`` (one model that minimises T).
 
-    ``status`` is "optimal" (T, and with ``"cells"`` also the cells, proven minimal),
-    "feasible" (a solution, not proven), "infeasible" (none within the horizon) or "unknown"
-    (out of time without a solution). ``bound`` is the proven lower bound on T.
+# ---------------------------------------------------------------------------------------------
+# Exact repair of a neighbourhood (large-neighbourhood search).
+
+
+@dataclass
+class RepairResult:
+    """What :func:`repair_result` found.
+
+    ``routes``: all routes (fixed ones unchanged) or None; ``status``: CP-SAT's verdict on the
+    neighbourhood ("optimal": no better placement of the freed droplets exists, "feasible",
+    "infeasible", "unknown"); ``bound``: the proven lower bound on the freed droplets' latest
+    arrival (None if not known); ``work``: deterministic seconds spent; ``states``: the
+    occupancy variables modelled.
     """
-    if objective not in ("latest", "cells"):
-        raise ValueError(f"objective must be 'latest' or 'cells', not {objective!r}")
-    if strategy not in ("deepening", "direct"):
-        raise ValueError(f"strategy must be 'deepening' or 'direct', not {strategy!r}")
-    start = time.perf_counter()
-    cpu0 = time.process_time()
-    deadline_at = start + time_limit
-    view = TimeExpandedView(problem, sub, horizon)
-    cap = view.horizon
-    lb = lower_bound(problem, sub)
 
-    def result(status, routes, bound, reason="") -> SubproblemSolution:
-        sol = SubproblemSolution(
-            index=sub.index,
-            routed=routes is not None,
-            droplets=routes or [],
-            cpu_time=time.process_time() - cpu0,
-            reason=reason,
-            status=status,
-            bound=bound,
-        )
-        return sol
+    routes: dict[int, list[Cell]] | None
+    status: str
+    bound: int | None = None
+    work: float = 0.0
+    states: int = 0
+    reason: str = ""
 
-    if lb is None:
-        return result("infeasible", None, None, "some droplet cannot reach its sink at all")
-    if latest is not None:
-        cap = min(cap, latest)
-    if lb > cap:
-        return result("infeasible", None, lb, f"a droplet needs {lb} cycles; the horizon is {cap}")
-    ub = cap
-    hint_fits = hint is not None and hint.routed and lb <= hint.latest_arrival <= cap
-    known = None
-    if hint_fits:
-        ub = hint.latest_arrival
-        if not validate_subproblem(problem, sub, hint.droplets):
-            known = hint.droplets
 
-    if latest is not None and objective == "cells":
-        out = _Outcome("optimal", None, None)
-        t_opt, t_status, t_bound = latest, "given", None
-    else:
-        run = _deepening if strategy == "deepening" else _direct
-        out = run(view, lb, ub, deadline_at, workers, seed, hint, known)
-        if out.routes is None and ub < cap and out.status == "infeasible":
-            # Nothing up to the hint's latest arrival: the hint breaks a rule. Search on.
-            more = run(view, ub + 1, cap, deadline_at, workers, seed, None)
-            more.log = [*out.log, "the hint is not a legal routing", *more.log]
-            out = more
-        reason = "; ".join(out.log)
-        if out.routes is None and out.status == "unknown" and known is not None:
-            # Out of time, but the hint is a legal routing: better than nothing, and honest.
-            log = [*out.log, "out of time: returned the hint (checked by the validator)"]
-            out = _Outcome("feasible", list(known), out.bound, log=log)
-            reason = "; ".join(out.log)
-        if out.routes is None:
-            if out.status == "infeasible":
-                reason = f"no routing with latest arrival <= {cap}: " + reason
-            return result(out.status, None, out.bound, reason)
-        if objective == "latest":
-            return result(out.status, out.routes, out.bound, reason)
-        t_opt = max(r.arrival for r in out.routes)
-        t_status, t_bound = out.status, out.bound
-        hint = SubproblemSolution(sub.index, True, out.routes)
+def _repair_key(routes: dict[int, Sequence[Cell]], free: Sequence[int], objective: str):
+    arr = [len(routes[d]) - 1 for d in free]
+    return (max(arr), sum(arr)) if objective == "latest" else (sum(arr),)
 
-    cells_out = _solve_feasible(view, t_opt, deadline_at, workers, seed, hint, cells=True)
-    log = [*out.log, *(f"cells {s}" for s in cells_out.log)]
-    if cells_out.routes is None:
-        if t_status == "given":
-            return result(cells_out.status, None, None, "; ".join(log))
-        return result("feasible", out.routes, t_bound, "; ".join(log))
-    proven = cells_out.status == "optimal" and t_status in ("optimal", "given")
-    status = "optimal" if proven else "feasible"
-    log.append(f"cells {cells_out.cells} (bound {cells_out.cells_bound})")
-    return result(status, cells_out.routes, t_bound, "; ".join(log))
+
+def repair_result(
+    problem: Problem,
+    sub: Subproblem,
+    routes: dict[int, list[Cell]],
+    free: Sequence[int],
+    horizon: int | None = None,
+    *,
+    seed: int = 0,
+    time_limit: float = 1.0,
+    objective: str = "latest",
+    view: TimeExpandedView | None = None,
+    workers: int = 1,
+) -> RepairResult:
+    """Re-route the droplets ``free`` around the fixed others, exactly (see :func:`repair`)."""
+    if objective not in ("latest", "sum"):
+        raise ValueError(f"objective must be 'latest' or 'sum', not {objective!r}")
+    if view is None:
+        view = TimeExpandedView(problem, sub)
+    drops = view.droplets
+    freed = set(free)
+    for d in list(freed):  # a 3-pin net is freed whole
+        freed |= {j for j, o in enumerate(drops) if o.net_index == drops[d].net_index}
+    freed_l = sorted(freed)
+    if horizon is None:
+        horizon = max(len(r) - 1 for r in routes.values())
+    fixed = [d for d in range(len(drops)) if d not in freed]
+    last = max([horizon, *(len(routes[d]) - 1 for d in fixed)])
+    clock = _Clock(time_limit, 60.0 + 10.0 * time_limit)
+    res = Reservations(TimeExpandedView(problem, sub, horizon=last))
+    for d in fixed:
+        res.reserve(d, routes[d])
+    allowed = np.empty((len(freed_l), last + 1, view.width, view.height), dtype=bool)
+    for i, d in enumerate(freed_l):
+        masks = res.allowed_masks(d)
+        allowed[i] = masks[np.minimum(np.arange(last + 1), masks.shape[0] - 1)]
+    space = _space(view, freed_l, last, deadline=horizon, allowed=allowed)
+    cost = BUILD_COST * space.size
+    if cost > clock.left:
+        return RepairResult(None, "unknown", None, 0.0, space.size, "out of budget (model)")
+    m = _build(space, objective=objective)
+    clock.charge(cost)
+    if m.empty:
+        return RepairResult(None, "infeasible", None, clock.spent, space.size, m.empty)
+    current = {d: routes[d] for d in freed_l}
+    hinted = _hint(m, current)
+    st, solver = _run(m, clock, workers, seed, SOLVER_PARAMETERS)
+    reason = f"{st} ({solver.deterministic_time:.3f} det s, {space.size} x-vars)"
+    if not hinted:
+        reason += "; the current routes are not legal here (not hinted)"
+    bound = None
+    if st == "optimal" or st == "feasible":
+        new = _extract(m, solver)
+        if st == "optimal":
+            bound = max(len(r) - 1 for r in new.values())
+        worse = _repair_key(new, freed_l, objective) > _repair_key(routes, freed_l, objective)
+        if hinted and worse:
+            new = current  # never worse than what came in
+        out = dict(routes)
+        out.update(new)
+        return RepairResult(out, st, bound, clock.spent, space.size, reason)
+    if clock.wall_fired:
+        reason += f"; {_out_of(clock)}"
+    return RepairResult(None, st, None, clock.spent, space.size, reason)
+
+
+def repair(
+    problem: Problem,
+    sub: Subproblem,
+    routes: dict[int, list[Cell]],
+    free: Sequence[int],
+    horizon: int | None = None,
+    *,
+    seed: int = 0,
+    time_limit: float = 1.0,
+    objective: str = "latest",
+    view: TimeExpandedView | None = None,
+) -> dict[int, list[Cell]] | None:
+    """The routes with droplets ``free`` re-routed exactly around the fixed others by
+    ``horizon`` (default: the current latest arrival), or None if CP-SAT found none."""
+    return repair_result(
+        problem,
+        sub,
+        routes,
+        free,
+        horizon,
+        seed=seed,
+        time_limit=time_limit,
+        objective=objective,
+        view=view,
+    ).routes

@@ -6,13 +6,15 @@ from __future__ import annotations
 import itertools
 from collections import deque
 
+import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
-from dmfb.validate import validate
-from scheduler.cpsat import lower_bound, solve_subproblem
+from dmfb.validate import validate, validate_subproblem
+from scheduler.cpsat import CPSATSolver, lower_bound, repair, repair_result, solve_subproblem
+from scheduler.view import TimeExpandedView
 
 MOVES = ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
 
@@ -265,3 +267,183 @@ def test_three_nets_optimum_equals_brute_force(pins, want):
     sub = Subproblem(1, (), nets)
     sol = _check(Problem("t", 5, 4, (sub,), 20), sub, horizon=10)
     assert sol.latest_arrival == want
+
+
+# ---------------------------------------------------------------------------------------------
+# The solver class and the exact repair of a neighbourhood.
+
+
+def test_solver_params_and_determinism():
+    """get_params rebuilds the same solver; the same seed gives the same routes (1 and 2
+    workers); bad parameters are refused."""
+    sub = Subproblem(
+        1, (Rect(2, 1, 2, 2),), (Net("a", ((0, 0),), (4, 3)), Net("b", ((4, 0),), (0, 3)))
+    )
+    p = Problem("s", 5, 4, (sub,), 20)
+    s = CPSATSolver(seed=3, time_limit=5, workers=2)
+    assert CPSATSolver(**s.get_params()).get_params() == s.get_params()
+    runs = [CPSATSolver(**s.get_params()).solve(p, sub) for _ in range(2)]
+    assert [r.route for r in runs[0].droplets] == [r.route for r in runs[1].droplets]
+    assert runs[0].work == runs[1].work > 0 and runs[0].status == "optimal"
+    for bad in ({"objective": "x"}, {"strategy": "x"}, {"workers": 0}, {"hint": "iaca"}):
+        with pytest.raises(ValueError):
+            CPSATSolver(**bad)
+
+
+def _fixed_ok(problem, sub, fixed: dict, d: int, cell, prev, t: int) -> bool:
+    """May droplet ``d`` be at ``cell`` at ``t`` (at ``prev`` at t-1) beside the fixed routes?
+    Written from the rules: static and dynamic between nets, the waste exemption."""
+    drops = sub.droplets()
+    me = drops[d]
+    for j, r in fixed.items():
+        o = drops[j]
+        if o.net_index == me.net_index:
+            continue
+        cj, pj = r[min(t, len(r) - 1)], r[min(max(t - 1, 0), len(r) - 1)]
+        pairs = [(cell, cj), (cell, pj), (prev, cj)]
+        for a, b in pairs:
+            if not _near(a, b):
+                continue
+            if me.net.to_waste and o.net.to_waste and me.sink == o.sink:
+                if _near(a, me.sink) and _near(b, me.sink):
+                    continue
+            return False
+    return True
+
+
+def one_droplet_brute_force(problem, sub, fixed: dict, d: int, horizon: int) -> int | None:
+    """Earliest arrival of droplet ``d`` (a 2-pin net) around the fixed routes, parked for good."""
+    drop = sub.droplets()[d]
+    home = next((b for b in sub.blocks if b.contains(drop.source)), None)
+    last = max([horizon, *(len(r) for r in fixed.values())]) + 1
+
+    def can_stay(t: int) -> bool:
+        return all(
+            _fixed_ok(problem, sub, fixed, d, drop.sink, drop.sink, s) for s in range(t, last + 1)
+        )
+
+    if not _fixed_ok(problem, sub, fixed, d, drop.source, drop.source, 0):
+        return None
+    frontier = {(drop.source, home is not None)}
+    for t in range(horizon + 1):
+        if any(c == drop.sink for c, _ in frontier) and can_stay(t):
+            return t
+        nxt = set()
+        for c, inside in frontier:
+            if c == drop.sink:
+                continue  # at its sink it would have to stay
+            for dx, dy in MOVES:
+                n = (c[0] + dx, c[1] + dy)
+                if not problem.in_array(n):
+                    continue
+                still = inside and home.contains(n)
+                if sub.is_blocked(n) and not still:
+                    continue
+                if _fixed_ok(problem, sub, fixed, d, n, c, t + 1):
+                    nxt.add((n, still))
+        frontier = nxt
+    return None
+
+
+def _random_instance(seed: int, size: int = 8, nets: int = 4, waste: bool = False):
+    rng = np.random.default_rng(seed)
+    cells = [(int(x), int(y)) for x in range(size) for y in range(size)]
+    pins: list = []  # pins two steps apart (droplets next to each other at cycle 0 are illegal)
+    for i in rng.permutation(len(cells)).tolist():
+        if all(not _near(cells[i], c) for c in pins):
+            pins.append(cells[i])
+        if len(pins) == 2 * nets + 1:
+            break
+    out = []
+    for i in range(min(nets, (len(pins) - 1) // 2)):  # fewer if the chip holds fewer
+        if waste and i < 2:
+            out.append(Net(f"n{i}", (pins[2 * i],), pins[-1], sink_name="W"))
+        else:
+            out.append(Net(f"n{i}", (pins[2 * i],), pins[2 * i + 1]))
+    blocks = ()
+    free_cells = [c for c in cells if c not in pins]
+    c = free_cells[int(rng.integers(len(free_cells)))]
+    blocks = (Rect(*c, *c),)
+    sub = Subproblem(1, blocks, tuple(out))
+    return Problem(f"r{seed}", size, size, (sub,), 40), sub
+
+
+def _start(problem, sub, slack: int = 5):
+    """A legal, typically poor routing: any feasible solution with everyone parked by
+    lower bound + ``slack`` (checked by the validator)."""
+    from scheduler.cpsat import _Clock, _solve_at
+
+    view = TimeExpandedView(problem, sub)
+    out = _solve_at(view, lower_bound(problem, sub) + slack, _Clock(5, None), 1, 0, None)
+    if out.routes is None:
+        return None
+    routes = [
+        DropletRoute(d.net.name, d.source, d.sink, out.routes[i])
+        for i, d in enumerate(view.droplets)
+    ]
+    assert validate_subproblem(problem, sub, routes) == []
+    return out.routes
+
+
+def _as_solution(problem, sub, routes):
+    return [
+        DropletRoute(d.net.name, d.source, d.sink, routes[i]) for i, d in enumerate(sub.droplets())
+    ]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_repair_is_legal_and_never_worse(seed):
+    """Repairing random neighbourhoods of a legal routing: legal (validator), fixed routes
+    unchanged, freed droplets' (latest, sum) never worse; freeing everyone gives the optimum."""
+    for tries in range(100):  # the first instance of this seed with a legal routing
+        problem, sub = _random_instance(100 * seed + tries, waste=seed % 3 == 0)
+        routes = _start(problem, sub)
+        if routes is not None:
+            break
+    assert routes is not None
+    rng = np.random.default_rng(seed)
+    n = len(routes)
+    for k in (1, 2, 3):
+        free = sorted(rng.permutation(n)[:k].tolist())
+        new = repair(problem, sub, routes, free, seed=seed, time_limit=2)
+        assert new is not None
+        assert validate_subproblem(problem, sub, _as_solution(problem, sub, new)) == []
+        assert all(new[d] == routes[d] for d in range(n) if d not in free)
+        arr_new = [len(new[d]) - 1 for d in free]
+        arr_old = [len(routes[d]) - 1 for d in free]
+        assert (max(arr_new), sum(arr_new)) <= (max(arr_old), sum(arr_old))
+        assert max(len(r) - 1 for r in new.values()) <= max(len(r) - 1 for r in routes.values())
+        routes = new
+    everyone = repair(problem, sub, routes, range(n), seed=seed, time_limit=5)
+    best = solve_subproblem(problem, sub, time_limit=10)
+    assert best.status == "optimal"
+    assert max(len(r) - 1 for r in everyone.values()) == best.latest_arrival
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 10_000), who=st.integers(0, 2))
+def test_repair_one_droplet_equals_brute_force(seed, who):
+    """One freed droplet: its repaired arrival is the earliest a space-time BFS around the
+    fixed routes finds (written from the rules, not from the model or the view)."""
+    problem, sub = _random_instance(seed, size=7, nets=4, waste=seed % 2 == 0)
+    routes = _start(problem, sub, slack=5)
+    assume(routes is not None)
+    horizon = max(len(r) - 1 for r in routes.values())
+    fixed = {d: r for d, r in routes.items() if d != who}
+    want = one_droplet_brute_force(problem, sub, fixed, who, horizon)
+    got = repair_result(problem, sub, routes, [who], horizon, time_limit=5)
+    assert want is not None  # the current route is one candidate
+    assert got.status == "optimal" and len(got.routes[who]) - 1 == want == got.bound
+
+
+def test_repair_frees_a_three_pin_net_whole():
+    """Freeing one droplet of a 3-pin net re-routes both; the merge stays legal."""
+    m = Net("m", ((0, 0), (0, 4)), (4, 2))
+    o = Net("o", ((6, 0),), (6, 4))
+    sub = Subproblem(1, (), (m, o))
+    p = Problem("t", 7, 5, (sub,), 30)
+    routes = _start(p, sub, slack=4)
+    new = repair_result(p, sub, routes, [0], time_limit=5)
+    assert new.status == "optimal" and new.routes[2] == routes[2]
+    assert validate_subproblem(p, sub, _as_solution(p, sub, new.routes)) == []
+    assert max(len(new.routes[d]) - 1 for d in (0, 1)) == 6
