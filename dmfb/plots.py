@@ -32,12 +32,34 @@ _BLOCK_FACE = "#b8b8b8"
 _GRID = "#d9d9d9"
 
 
-def droplet_colors(n: int) -> list[tuple[float, float, float, float]]:
-    """``n`` distinguishable colours, one per droplet (tab10, then tab20)."""
+_DASHES: tuple = ("-", (0, (5, 2)), (0, (1, 1.6)), (0, (6, 2, 1.5, 2)))
+"""Line styles: solid for the first 20 droplets, then dashed, dotted, dash-dotted."""
+
+
+def droplet_styles(n: int) -> list[tuple[tuple[float, float, float, float], object]]:
+    """``n`` (colour, line style) pairs, distinct for up to 80 droplets.
+
+    Up to 10: tab10; up to 20: tab20's ten dark hues, then its ten light ones; beyond 20 the
+    same 20 colours again, dashed, then dotted, then dash-dotted. Every pin is also labelled
+    with its net, so colour is never the only way to tell droplets apart.
+
+    >>> styles = droplet_styles(45)
+    >>> len(set(map(str, styles))), styles[0][1], styles[20][1] != "-"
+    (45, '-', True)
+    """
     from matplotlib import colormaps
 
-    cmap = colormaps["tab10" if n <= 10 else "tab20"]
-    return [cmap(i % cmap.N) for i in range(n)]
+    if n <= 10:
+        cmap = colormaps["tab10"]
+        return [(cmap(i), "-") for i in range(n)]
+    cmap = colormaps["tab20"]
+    order = [*range(0, 20, 2), *range(1, 20, 2)]
+    return [(cmap(order[i % 20]), _DASHES[(i // 20) % len(_DASHES)]) for i in range(n)]
+
+
+def droplet_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """``n`` colours, one per droplet (the colours of :func:`droplet_styles`)."""
+    return [c for c, _ in droplet_styles(n)]
 
 
 def subproblem(problem: Problem, index: int) -> Subproblem:
@@ -85,6 +107,8 @@ def _draw_chip(ax: Axes, problem: Problem, sub: Subproblem) -> None:
     ax.set_xticks(range(0, w, step))
     ax.set_yticks(range(0, h, step))
     ax.tick_params(labelsize=7, length=2)
+    ax.set_xlabel("x (electrode column; origin (0, 0) at the bottom left)", fontsize=7)
+    ax.set_ylabel("y (electrode row)", fontsize=7)
     for b in sub.blocks:
         ax.add_patch(
             Rectangle(
@@ -112,19 +136,48 @@ def _draw_chip(ax: Axes, problem: Problem, sub: Subproblem) -> None:
             )
 
 
-def _draw_pins(ax: Axes, sub: Subproblem, colors: Sequence, alpha: float = 1.0) -> None:
-    """Sources as circles, sinks as squares (``W`` on the waste reservoir), per net colour."""
+def _pin_font(n: int) -> float:
+    return 7.0 if n <= 12 else 6.5 if n <= 30 else 6.0
+
+
+def _ink(color: object) -> object:
+    """``color`` darkened enough to be read as text on white (tab20's light hues are not)."""
+    from matplotlib.colors import to_rgb
+
+    r, g, b = to_rgb(color)
+    lum = 0.299 * r + 0.587 * g + 0.114 * b
+    if lum <= 0.5:
+        return (r, g, b)
+    f = 0.5 / lum
+    return (r * f, g * f, b * f)
+
+
+def _tag(ax: Axes, cell: Cell, text: str, color: object, size: float, alpha: float,
+         where: tuple[float, float]) -> None:
+    """A net id in its colour next to a pin, on a white patch so that lines do not hide it."""
+    ax.annotate(text, cell, xytext=where, textcoords="offset points", fontsize=size,
+                color=_ink(color), fontweight="bold", alpha=alpha, zorder=7, ha="left", va="center",
+                bbox={"facecolor": "white", "alpha": 0.75 * alpha, "lw": 0, "pad": 0.2})
+
+
+def _draw_pins(ax: Axes, sub: Subproblem, styles: Sequence, alpha: float = 1.0) -> None:
+    """Sources as circles, sinks as squares (``W`` on the waste reservoir), per net colour;
+    each labelled with its net id (nets sharing a sink are listed together)."""
+    size = _pin_font(len(styles))
     k = 0
+    sinks: dict[Cell, list[tuple[str, object]]] = {}
     for net in sub.nets:
-        first = colors[k]
+        first = styles[k][0]
         for src in net.sources:
-            ax.plot(
-                *src, marker="o", ms=9, mfc="white", mec=colors[k], mew=2.2, alpha=alpha, zorder=4
-            )
+            color = styles[k][0]
+            ax.plot(*src, marker="o", ms=9, mfc="white", mec=color, mew=2.2, alpha=alpha,
+                    zorder=4)
+            _tag(ax, src, net.name, color, size, alpha, (5, 5))
             k += 1
         ax.plot(
             *net.sink, marker="s", ms=10, mfc=first, mec="black", mew=1.0, alpha=alpha, zorder=4
         )
+        sinks.setdefault(tuple(net.sink), []).append((net.name, first))
         if net.to_waste:
             ax.text(
                 *net.sink,
@@ -137,32 +190,50 @@ def _draw_pins(ax: Axes, sub: Subproblem, colors: Sequence, alpha: float = 1.0) 
                 zorder=5,
                 alpha=alpha,
             )
+    for cell, names in sinks.items():
+        color = names[0][1] if len(names) == 1 else "#303030"
+        _tag(ax, cell, ", ".join(n for n, _ in names), color, size, alpha, (5, -6))
 
 
 def _offsets(n: int) -> list[float]:
-    """Small per-droplet offsets so that routes over the same cells stay apart."""
-    if n <= 1:
-        return [0.0]
-    span = min(0.3, 0.06 * (n - 1))
-    return [-span / 2 + span * i / (n - 1) for i in range(n)]
+    """Per-droplet offsets (in cells) so that routes over the same cells stay apart:
+    consecutive droplets differ by at least 0.12 of a cell."""
+    cycle = (0.0, 0.12, -0.12, 0.24, -0.24)
+    return [cycle[i % len(cycle)] for i in range(max(n, 1))]
 
 
 def _label(net: str, source: Cell, three_pin: bool) -> str:
     return f"{net} from ({source[0]},{source[1]})" if three_pin else net
 
 
-def _legend(ax, title: str, handles=None) -> None:
-    """The droplet legend, outside the array on the right."""
+def _legend(ax, title: str, handles=None, n: int = 0) -> None:
+    """The droplet legend, outside the array on the right (two columns past 24 entries)."""
     extra = {} if handles is None else {"handles": handles}
     ax.legend(
         loc="upper left",
         bbox_to_anchor=(1.01, 1.0),
-        fontsize=7,
+        fontsize=7 if n <= 24 else 6,
         frameon=False,
         title=title,
         title_fontsize=7,
+        ncol=1 if n <= 24 else 2,
+        handlelength=2.6,
         **extra,
     )
+
+
+def _legend_width(n: int) -> float:
+    return 2.4 if n <= 24 else 4.2
+
+
+def _key(ax: Axes, text: str) -> None:
+    ax.text(1.02, 0.0, text, transform=ax.transAxes, fontsize=6.5, va="bottom", ha="left",
+            color="#404040")
+
+
+def _auto_marks(n: int) -> int:
+    """Cycle numbers per route: fewer as droplets multiply (the legend keeps arrivals)."""
+    return 5 if n <= 6 else 3 if n <= 12 else 0
 
 
 def draw_problem(
@@ -171,37 +242,44 @@ def draw_problem(
     solution: Solution | None = None,
     ax: Axes | None = None,
     *,
-    marks: int = 5,
+    marks: int | None = None,
 ) -> Axes:
     """Draw subproblem ``sub_index``: grid, blockages, sources (o), sinks (s), and routes.
 
-    With a solution each droplet's route is a line in its own colour, with its cycle number
-    at about ``marks`` points along it and at its arrival; stalls are rings.
+    Every pin carries its net id. With a solution each droplet's route is a line in its own
+    colour and style (:func:`droplet_styles`), offset a little from the others so that
+    shared cells stay readable, with its cycle number at about ``marks`` points along it
+    (default: 5, fewer for many droplets, none past 12) and its arrival in the legend;
+    stalls are rings.
     """
     sub = subproblem(problem, sub_index)
     ss = _routes(solution, sub_index)
     drops = sub.droplets()
     if ax is None:
-        ax = _new_axes(problem, extra_width=2.4)
-    colors = droplet_colors(max(len(drops), 1))
+        ax = _new_axes(problem, extra_width=_legend_width(len(drops)))
+    styles = droplet_styles(max(len(drops), 1))
+    marks = _auto_marks(len(drops)) if marks is None else marks
     _draw_chip(ax, problem, sub)
-    _draw_pins(ax, sub, colors)
+    _draw_pins(ax, sub, styles)
     title = f"{problem.name} - subproblem {sub_index}: {len(sub.nets)} nets"
+    deadline = problem.deadline(sub)
     if ss is not None and not ss.routed:
         title += " (not routed)"
     if ss is not None and ss.routed:
-        title += f", latest arrival {ss.latest_arrival}"
+        title += f", latest arrival {ss.latest_arrival} cycles"
+        if deadline is not None:
+            title += f" (timing constraint {deadline})"
         order = {(d.net.name, tuple(d.source)): i for i, d in enumerate(drops)}
         routes = sorted(ss.droplets, key=lambda r: order.get((r.net, tuple(r.source)), 99))
         offs = _offsets(len(routes))
         for n, r in enumerate(routes):
             i = order.get((r.net, tuple(r.source)), n)
             three = sum(1 for d in drops if d.net.name == r.net) == 2
-            _draw_route(
-                ax, r, colors[i % len(colors)], offs[n], marks, _label(r.net, r.source, three)
-            )
-        _legend(ax, "droplet: arrival")
-        key = "o source  \u25a0 sink (W waste)\nnumbers: cycle  rings: stalls"
+            color, dash = styles[i % len(styles)]
+            _draw_route(ax, r, color, dash, offs[n], marks, _label(r.net, r.source, three))
+        _legend(ax, "droplet: arrival (cycle)", n=len(routes))
+        key = ("o source  \u25a0 sink (W: waste reservoir), labelled with the net\n"
+               + ("numbers on a route: cycle  " if marks else "") + "rings: stalls")
     else:
         from matplotlib.lines import Line2D
 
@@ -213,31 +291,24 @@ def draw_problem(
                 marker="o",
                 ms=7,
                 mfc="white",
-                mec=colors[i],
+                mec=styles[i][0],
                 mew=2,
                 label=f"{d.net.name}: ({d.source[0]},{d.source[1]}) -> ({d.sink[0]},{d.sink[1]})",
             )
             for i, d in enumerate(drops)
         ]
         if handles:
-            _legend(ax, "droplet: source -> sink", handles)
-        key = "o source  \u25a0 sink (W waste)"
-    ax.text(
-        1.02,
-        0.0,
-        key + "\nhatched: blockage",
-        transform=ax.transAxes,
-        fontsize=6.5,
-        va="bottom",
-        ha="left",
-        color="#404040",
-    )
+            _legend(ax, "droplet: source -> sink", handles, n=len(handles))
+        key = "o source  \u25a0 sink (W: waste reservoir), labelled with the net"
+        if deadline is not None:
+            title += f", timing constraint {deadline} cycles"
+    _key(ax, key + "\nhatched: blockage")
     ax.set_title(title, fontsize=9)
     return ax
 
 
 def _draw_route(
-    ax: Axes, r: DropletRoute, color: object, off: float, marks: int, label: str
+    ax: Axes, r: DropletRoute, color: object, dash: object, off: float, marks: int, label: str
 ) -> None:
     if not r.route:
         return
@@ -247,6 +318,7 @@ def _draw_route(
         xs,
         ys,
         color=color,
+        ls=dash,
         lw=2.0,
         alpha=0.9,
         zorder=3,
@@ -266,17 +338,19 @@ def _draw_route(
             mew=1.2,
             zorder=3,
         )
-    every = max(1, math.ceil(r.arrival / max(marks, 1)))
-    # Multiples of `every`, and the arrival, unless a multiple sits right next to it.
+    if marks <= 0 or not r.arrival:
+        return
+    every = max(1, math.ceil(r.arrival / marks))
+    # Multiples of `every` short of the arrival (the legend has the arrival; the sink its net).
     shown = [t for t in range(every, r.arrival, every) if r.arrival - t > every / 2]
-    for t in [*shown, r.arrival] if r.arrival else []:
+    for t in shown:
         ax.annotate(
             str(t),
             (xs[t], ys[t]),
             xytext=(3, 3),
             textcoords="offset points",
             fontsize=6.5,
-            color=color,
+            color=_ink(color),
             fontweight="bold",
             zorder=6,
             bbox={"facecolor": "white", "alpha": 0.7, "lw": 0, "pad": 0.3},
@@ -292,31 +366,37 @@ def draw_frame(
     *,
     conflicts: dict[int, set[str]] | None = None,
 ) -> Axes:
-    """Draw cycle ``t``: each droplet as a disc, its 3x3 fluidic exclusion zone shaded.
+    """Draw cycle ``t``: each droplet as a disc with its net id, its 3x3 fluidic exclusion
+    zone shaded, its path so far; a legend of the droplets and a key beside the array.
 
     ``conflicts`` maps a cycle to droplet labels in violation then (drawn with a red rim).
     """
+    from matplotlib.lines import Line2D
+
     from dmfb.validate import droplet_label
 
     sub = subproblem(problem, sub_index)
     ss = _routes(solution, sub_index)
     drops = sub.droplets()
     if ax is None:
-        ax = _new_axes(problem)
-    colors = droplet_colors(max(len(drops), 1))
+        ax = _new_axes(problem, extra_width=_legend_width(len(drops)))
+    styles = droplet_styles(max(len(drops), 1))
+    size = _pin_font(len(drops))
     _draw_chip(ax, problem, sub)
-    _draw_pins(ax, sub, colors, alpha=0.45)
+    _draw_pins(ax, sub, styles, alpha=0.35)
     order = {(d.net.name, tuple(d.source)): i for i, d in enumerate(drops)}
     bad = (conflicts or {}).get(t, set())
     routes = [r for r in (ss.droplets if ss else []) if r.route]
     latest = max((r.arrival for r in routes), default=0)
     drawn: set[tuple[str, Cell]] = set()
+    handles = []
     for n, r in enumerate(routes):
-        color = colors[order.get((r.net, tuple(r.source)), n) % len(colors)]
+        color, dash = styles[order.get((r.net, tuple(r.source)), n) % len(styles)]
         x, y = r.at(t)
         past = r.route[: min(t, r.arrival) + 1]
         ax.plot(
-            [c[0] for c in past], [c[1] for c in past], color=color, lw=1.0, alpha=0.5, zorder=3
+            [c[0] for c in past], [c[1] for c in past], color=color, ls=dash, lw=1.0, alpha=0.6,
+            zorder=3
         )
         if (r.net, (x, y)) in drawn:
             continue  # the second droplet of a merged 3-pin net: drawn once, as the first
@@ -345,6 +425,17 @@ def draw_frame(
                 zorder=5,
             )
         )
+        _tag(ax, (x, y), r.net, color, size, 1.0, (6, 6))
+        state = "arrived" if t >= r.arrival else "moving"
+        handles.append(Line2D([], [], ls=dash, color=color, marker="o", ms=6, mec="black",
+                              mew=0.6, label=f"{r.net}: {state}"))
+    if handles:
+        _legend(ax, "droplet", handles, n=len(handles))
+    _key(ax, "disc: droplet at this cycle, with its net\n"
+         "dashed square: its 3x3 exclusion zone\n"
+         "red rim: breaks a rule at this cycle\n"
+         "line: its path so far; faint: sources/sinks\n"
+         "hatched: blockage")
     state = "" if t < latest else " (all arrived)"
     ax.set_title(
         f"{problem.name} - subproblem {sub_index}: cycle {t} of {latest}{state}", fontsize=9

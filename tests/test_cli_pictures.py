@@ -64,3 +64,53 @@ def test_bad_picture_requests(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 4 and all(line.startswith("dmfb ") for line in err)
     assert sorted(f.name for f in tmp_path.iterdir()) == ["sol.json", "toy.json"]
+
+
+def test_pictures_cross_check_the_solution(tmp_path, capsys):
+    p, s = tmp_path / "toy.json", tmp_path / "sol.json"
+    save_problem(problem(), p, "json")
+    other = good()
+    other.problem = "protein_1"
+    save_solution(other, s)
+    out = tmp_path / "x.png"
+    assert main(["show", str(p), "-s", str(s), "-o", str(out)]) == 2
+    assert capsys.readouterr().err == (f"dmfb show: error: {s}: the solution is for problem "
+                                       "'protein_1', not 'toy'\n")
+    wide = good()  # same name, but a route runs off the 6x6 array: another chip
+    wide.subproblems[0].droplets[0].route += [(6, 0), (7, 0)]
+    wide.subproblems[0].droplets[0].sink = (7, 0)
+    save_solution(wide, s)
+    for argv in (["show", str(p), "-s", str(s), "-o", str(out)],
+                 ["animate", str(p), str(s), "-k", "1", "-o", str(tmp_path / "x.gif")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "does not fit toy (6x6" in err
+    jump = good()  # a route that teleports: drawn, with one warning
+    jump.subproblems[0].droplets[0].route = [(0, 0), (4, 0)]
+    save_solution(jump, s)
+    assert main(["show", str(p), "-s", str(s), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("dmfb show: warning: subproblem 1: the routes break 1 rule(s), first "
+                          "move at cycle 1") and err.count("\n") == 1
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["sol.json", "toy.json", "x.png"]
+
+
+def test_picture_options_are_bounded(tmp_path, capsys):
+    p, s = tmp_path / "toy.json", tmp_path / "sol.json"
+    save_problem(problem(), p, "json")
+    save_solution(good(), s)
+    gif = str(tmp_path / "a.gif")
+    for argv in (["show", str(p), "--dpi", "0", "-o", str(tmp_path / "x.png")],
+                 ["show", str(p), "--dpi", "5000", "-o", str(tmp_path / "x.png")],
+                 ["show", str(p), "-o", str(tmp_path)],
+                 ["show", str(p), "-o", str(tmp_path / "no" / "x.png")],
+                 ["animate", str(p), str(s), "-k", "1", "--fps", "nan", "-o", gif],
+                 ["animate", str(p), str(s), "-k", "1", "--fps", "0", "-o", gif],
+                 ["animate", str(p), str(s), "-k", "1", "--dpi", "601", "-o", gif]):
+        assert main(argv) == 2, argv
+    err = capsys.readouterr().err
+    assert "--dpi: must be between 10 and 600, got 5000" in err
+    assert "--fps: must be between 0.1 and 50, got nan" in err
+    assert "is a directory" in err and "no such directory" in err
+    assert "Traceback" not in err
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["sol.json", "toy.json"]

@@ -58,8 +58,37 @@ def test_route_picture_has_one_line_per_droplet_and_cycle_marks():
     ax = plots.draw_problem(p, 1, s)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels == ["a: 6", "m from (0,5): 2", "m from (5,5): 3", "w: 1"]
-    texts = {t.get_text() for t in ax.texts}
-    assert {"6", "M1", "W"} <= texts
+    texts = [t.get_text() for t in ax.texts]
+    assert {"2", "4", "M1", "W"} <= set(texts)  # cycle marks (arrivals are in the legend)
+    # every source and every sink carries its net id
+    assert texts.count("a") == 2 and texts.count("m") == 3 and texts.count("w") == 2
+    assert "origin (0, 0) at the bottom left" in ax.get_xlabel()
+    # routes over the same cells are drawn apart: consecutive droplets have other offsets
+    lines = [ln for ln in ax.get_lines() if ln.get_label().startswith(("a:", "m ", "w:"))]
+    routes = s.subproblems[0].droplets
+    starts = [ln.get_xdata()[0] - r.route[0][0] for ln, r in zip(lines, routes, strict=True)]
+    assert all(abs(u - v) >= 0.1 for u, v in zip(starts, starts[1:], strict=False))
+
+
+def test_styles_stay_distinct_past_20_droplets():
+    styles = plots.droplet_styles(80)
+    assert len({(c, str(d)) for c, d in styles}) == 80
+    assert len({c for c, _ in styles[:20]}) == 20  # 20 colours first, then line styles
+    from matplotlib.colors import to_rgb
+
+    for color, _ in styles:  # every net id is written in a colour readable on white
+        r, g, b = to_rgb(plots._ink(color))
+        assert 0.299 * r + 0.587 * g + 0.114 * b <= 0.5 + 1e-9
+
+
+def test_many_nets_picture_labels_every_pin():
+    nets = tuple(Net(str(i), ((2 * (i % 8), 2 * (i // 8)),), (2 * (i % 8) + 1, 15 - 2 * (i // 8)))
+                 for i in range(24))
+    p = Problem("many", 16, 16, (Subproblem(1, (), nets),), timing_constraint=40)
+    ax = plots.draw_problem(p, 1)
+    texts = [t.get_text() for t in ax.texts]
+    assert all(texts.count(str(i)) == 2 for i in range(24))
+    assert len(ax.get_legend().get_texts()) == 24
 
 
 def test_gif_one_frame_per_cycle(tmp_path):
@@ -82,6 +111,10 @@ def test_frame_draws_merged_droplet_once_and_zones():
     discs = [c for c in ax.patches if isinstance(c, Circle)]
     assert len(discs) == 3  # a, the merged m, w
     assert "cycle 3 of 6" in ax.get_title()
+    # the GIF's key: a legend of the droplets and what the marks mean
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "a: moving", "m: arrived", "w: arrived"]
+    assert any("exclusion zone" in t.get_text() for t in ax.texts)
 
 
 def test_bad_requests(tmp_path):
