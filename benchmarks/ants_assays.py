@@ -1,23 +1,25 @@
 """Measure the IACA per-droplet router (scheduler.ants) on the four assays against A* and CP-SAT.
 
-For each assay and router (A*, IACA with cell pheromone, IACA with cell x cycle pheromone):
+For each assay and router (A*, IACA with edge pheromone, IACA with edge x cycle pheromone):
 subproblems routed (validator-checked), how many subproblems reach the CP-SAT optimum of the
 latest arrival (where CP-SAT proves one), the summed latest arrival against the summed
-optimum, used cells, wall time and, for the ants, how often a call failed (returned None)
-or stopped at the lower bound. ``--per-droplet`` also runs A* beside the ants on every
-per-droplet call (same state) and counts how often the ants' arrival is A*'s earliest one.
+optimum, used cells, wall time, the router's work (``router.work / 1e6``, budget seconds)
+and, for the ants, how often a call failed (returned None) or stopped at the lower bound.
+``--per-droplet`` also runs A* beside the ants on every per-droplet call (same state) and
+counts how often the ants' arrival is A*'s earliest one.
 ``--suite`` times Suite I/II files (the issue's < 5 s per case target); ``--suite-table suite1
 suite2`` prints one row per case: IACA routed / latest T / CPU s, A* (unless ``--no-astar``),
-the peer's best and the CP-SAT optimum or bound from ``--optima``.
+the peer's best and the CP-SAT optimum or bound. CP-SAT figures come from ``--optima``
+(``benchmarks/results/cpsat_optimum.json``, written by ``benchmarks/cpsat_optimum.py``).
 
-CP-SAT optima are cached in a JSON file (``--cache``), computed once with ``--cpsat-limit``.
-
-Run: ``.venv/bin/python benchmarks/ants_assays.py [--bench protein_1 ...] [--per-droplet]``
+Run: ``.venv/bin/python benchmarks/ants_assays.py [--bench protein_1 ...] [--per-droplet]
+[--param n_ants=32 greedy_stop=True]``
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import platform
@@ -37,15 +39,27 @@ ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
 
 
 class _Compare:
-    """Runs A* beside the ants on each call (same state); returns the ants' route."""
+    """Runs A* beside the ants on each call (same state); returns the ants' route and charges
+    the ants' work only, so the scheduler runs as with the ants alone."""
 
-    complete = False
+    name = "iaca"
+    complete = AntRouter.complete
+    optimal = AntRouter.optimal
 
     def __init__(self, ants: AntRouter):
         self.ants = ants
         self.astar = AStarRouter()
         self.calls = self.same = self.later = self.missed = self.found_only_ants = 0
         self.extra = 0
+
+    @property
+    def work(self) -> int:
+        """The ants' work (A*'s is not charged)."""
+        return self.ants.work
+
+    def get_params(self) -> dict:
+        """The ants' parameters."""
+        return self.ants.get_params()
 
     def __call__(self, view, res, d, start, t0, goal, deadline):
         p = self.ants(view, res, d, start, t0, goal, deadline)
@@ -64,37 +78,25 @@ class _Compare:
         return p
 
 
-def cpsat_optima(names, cache: str, limit: float) -> dict:
-    """``{bench: {index: [status, latest, bound]}}``, from the cache or computed."""
-    from scheduler.cpsat import solve_subproblem
-
-    data = {}
-    if os.path.exists(cache):
-        with open(cache) as f:
-            data = json.load(f)
-    changed = False
+def cpsat_optima(names, path: str) -> dict:
+    """``{bench: {index: [status, latest, bound]}}`` from the CP-SAT results JSON at ``path``."""
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        runs = json.load(f).get("runs", {})
+    out = {}
     for name in names:
-        if name in data:
-            continue
-        p = load_problem(name)
-        rows = {}
-        for sub in p.subproblems:
-            s = solve_subproblem(p, sub, time_limit=limit, workers=1)
-            rows[str(sub.index)] = [s.status, s.latest_arrival if s.routed else None, s.bound]
-            print(f"  cpsat {name} {sub.index}: {s.status} {rows[str(sub.index)][1]}", flush=True)
-        data[name] = rows
-        changed = True
-    if changed:
-        tmp = cache + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=1)
-        os.replace(tmp, cache)
-    return data
+        if name in runs:
+            out[name] = {
+                str(s["index"]): [s["status"], s.get("T"), s.get("bound")]
+                for s in runs[name]["subproblems"]
+            }
+    return out
 
 
 def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solution, float]:
     """Route every subproblem of ``problem`` as ``scheduler.route`` does; (solution, wall s)."""
-    name = "astar" if isinstance(router, AStarRouter) else "iaca"
+    name = router.name
     limit = DEFAULT_TIME_LIMIT[name] if limit is None else limit
     subs = []
     t = time.perf_counter()
@@ -105,7 +107,7 @@ def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solutio
 
 
 def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
-    """Per case: IACA (cell pheromone, seed 0) routed / latest T / CPU s, A*, peer, CP-SAT."""
+    """Per case: IACA (edge pheromone, seed 0) routed / latest T / CPU s, A*, peer, CP-SAT."""
     from dmfb.io import bundled_names
 
     peers = {}
@@ -132,7 +134,7 @@ def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
     tot = worst = 0.0
     for name in names:
         p = load_problem(name)
-        sol, _ = run(p, AntRouter(pheromone="cell", **overrides), 0, limit)
+        sol, _ = run(p, AntRouter(**{"pheromone": "edge", **overrides}), 0, limit)
         bad = validate(p, sol)
         s = sol.subproblems[0]
         tot += s.cpu_time
@@ -157,35 +159,37 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bench", nargs="*", default=list(ASSAYS))
     ap.add_argument("--seeds", type=int, nargs="*", default=[0])
-    ap.add_argument("--cache", default="/tmp/dmfb_cpsat_assay_optima.json")
-    ap.add_argument("--cpsat-limit", type=float, default=30.0)
-    ap.add_argument("--no-cpsat", action="store_true")
+    ap.add_argument("--no-cpsat", action="store_true", help="no CP-SAT columns")
     ap.add_argument("--per-droplet", action="store_true")
-    ap.add_argument("--modes", nargs="*", default=["cell", "cell-time"])
+    ap.add_argument("--modes", nargs="*", default=["edge", "edge-time"],
+                    help="AntRouter pheromone modes to run")
     ap.add_argument("--suite", nargs="*", default=[], help="suite files/names to time")
-    ap.add_argument("--param", nargs="*", default=[], help="AntRouter overrides k=v")
+    ap.add_argument("--param", nargs="*", default=[],
+                    help="AntRouter overrides k=v (Python literals, e.g. greedy_stop=True)")
     ap.add_argument("--no-astar", action="store_true", help="skip the A* rows")
     ap.add_argument("--suite-table", nargs="*", default=[],
-                    help="per-case table: suite1, suite2 or case names (IACA cell vs A*, peer)")
+                    help="per-case table: suite1, suite2 or case names (IACA vs A*, peer)")
     ap.add_argument("--optima", default="benchmarks/results/cpsat_optimum.json",
-                    help="CP-SAT results JSON for the suite table's optimum column")
+                    help="CP-SAT results JSON (benchmarks/cpsat_optimum.py) for the optima")
     ap.add_argument("--time-limit", type=float, default=None,
                     help="scheduler seconds per subproblem (default: scheduler.api's)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     overrides = {}
     for kv in args.param:
-        k, v = kv.split("=")
-        overrides[k] = v if k in ("turn_mode", "pheromone") else float(v)
-        if k in ("ants", "iterations", "patience"):
-            overrides[k] = int(float(v))
+        k, v = kv.split("=", 1)
+        try:
+            overrides[k] = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            overrides[k] = v  # a bare word: a string option such as direction=paper
     print(f"machine: {platform.node()} {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cpus; seeds {args.seeds}; AntRouter overrides {overrides}")
-    opt = {} if args.no_cpsat else cpsat_optima(args.bench, args.cache, args.cpsat_limit)
+          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}; seeds {args.seeds}; "
+          f"AntRouter overrides {overrides}")
+    opt = {} if args.no_cpsat else cpsat_optima(args.bench, args.optima)
     print()
     print("| bench | router | seed | routed | = CP-SAT opt | sum T | sum opt T | gap | "
-          "sum cells | wall s | ant calls / failed / at LB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "sum cells | wall s | router work s | ant calls / failed / at LB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.bench:
         p = load_problem(name)
         rows = opt.get(name, {})
@@ -219,19 +223,21 @@ def main() -> None:
                 routed_s = f"{routed}/{len(sol.subproblems)}" + (" INVALID" if bad else "")
                 print(f"| {name} | {label} | {seed if mode else '-'} | {routed_s} | "
                       f"{eq}/{n_opt} | {sum_t} | {sum_opt or '-'} | {gap} | {cells} | "
-                      f"{wall:.2f} | {antcol} |", flush=True)
+                      f"{wall:.2f} | {router.work / 1e6:.2f} | {antcol} |", flush=True)
                 if args.per_droplet and mode:
                     c = router
                     print(f"|  | per-droplet vs A* | | calls {c.calls}: same arrival {c.same}, "
                           f"later {c.later} (+{c.extra} cycles), ants None where A* found "
-                          f"{c.missed} | | | | | | | |")
+                          f"{c.missed} | | | | | | | | |")
     if args.suite_table:
         suite_table(args.suite_table, args.time_limit, overrides, not args.no_astar, args.optima)
     for spec in args.suite:
         p = load_problem(spec)
         rows = [] if args.no_astar else [("astar", None)]
         for label, mode in rows + [(f"iaca-{m}", m) for m in args.modes]:
-            router = AStarRouter() if mode is None else AntRouter(pheromone=mode, **overrides)
+            router = AStarRouter() if mode is None else AntRouter(
+                **{"pheromone": mode, **overrides}
+            )
             sol, wall = run(p, router, 0, args.time_limit)
             bad = validate(p, sol)
             s = sol.subproblems[0]

@@ -1,21 +1,26 @@
 """Space-time A* and the reservation structure, against independent brute force.
 
 * A* on an empty chip needs exactly the Manhattan distance;
-* A* matches a breadth-first search over (cell, cycle) written here from the rules;
+* A* matches a breadth-first search over (cell, cycle) written here from the rules, for a
+  fixed sink and for a merge with a net-mate's route (``follow``);
+* with soft zones it matches a Dijkstra search over (cell, cycle) with the same costs;
 * every route it returns passes the validator together with the routes it avoided;
 * ``Reservations`` (masks and scalar queries) agree with the fluidic rules evaluated directly.
 """
 
 from __future__ import annotations
 
+import heapq
 from collections import deque
 
+import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.validate import validate
-from scheduler.astar import AStarRouter, astar
+from scheduler.astar import AStarRouter, SearchStats, astar
 from scheduler.base import Goal
 from scheduler.view import Reservations, TimeExpandedView
 
@@ -251,3 +256,195 @@ def test_deterministic():
     res.reserve(1, [(7, 0), (6, 0), (5, 0), (5, 1), (5, 2), (4, 2), (4, 3), (3, 3)])
     runs = {tuple(astar(view, res, 0, (0, 0), 0, Goal((7, 7)), 30)) for _ in range(3)}
     assert len(runs) == 1
+
+
+# -- one A* for the three goals ---------------------------------------------------------------
+
+
+def _legal(view, res, d, route, t0=0):
+    """Every state of ``route`` (from cycle t0) is allowed and every move legal."""
+    assert res.allowed(d, route[0], t0) and view.passable(d, route[0], route[0])
+    for t, (a, b) in enumerate(zip(route, route[1:], strict=False), start=t0):
+        assert abs(a[0] - b[0]) + abs(a[1] - b[1]) <= 1
+        assert view.passable(d, b, a) and res.allowed(d, b, t + 1)
+
+
+def _moves(view, d, cell):
+    x, y = cell
+    for nxt in ((x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+        if view.in_array(nxt) and view.passable(d, nxt, cell):
+            yield nxt
+
+
+@st.composite
+def merges(draw):
+    """A tiny chip, a 3-pin net (droplet 0 on a random walk, droplet 1 to route) and maybe
+    another net's droplet on a random walk."""
+    w, h = draw(st.integers(3, 6)), draw(st.integers(3, 6))
+    cells = [(x, y) for x in range(w) for y in range(h)]
+    a, b, sink, c = draw(st.lists(st.sampled_from(cells), min_size=4, max_size=4, unique=True))
+
+    def walk(start):
+        route = [start]
+        for _ in range(draw(st.integers(0, 7))):
+            x, y = route[-1]
+            dx, dy = draw(st.sampled_from(((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))))
+            if 0 <= x + dx < w and 0 <= y + dy < h:
+                route.append((x + dx, y + dy))
+        return route
+
+    mate = walk(a)
+    nets = [Net("m", (a, b), sink)]
+    walks = {0: mate}
+    if draw(st.booleans()):
+        other = walk(c)
+        nets.append(Net("o", (c,), other[-1]))
+        walks[2] = other
+    sub = Subproblem(1, (), tuple(nets))
+    return Problem("f", w, h, (sub,), 20), walks
+
+
+@settings(max_examples=120, deadline=None)
+@given(merges())
+def test_follow_goal_matches_bfs(case):
+    """The merge A* finds the earliest state on the mate's route, as a BFS from the rules."""
+    problem, walks = case
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    for j, r in walks.items():
+        res.reserve(j, r)
+    mate, sink, deadline = walks[0], sub.nets[0].sink, 14
+    src = sub.nets[0].sources[1]
+    goal = Goal(sink, follow=tuple(mate))
+
+    def merged(cell, t):
+        return cell == mate[min(t, len(mate) - 1)]
+
+    want = None
+    if res.allowed(1, src, 0):
+        seen, queue = {(src, 0)}, deque([(src, 0)])
+        while queue:
+            cell, t = queue.popleft()
+            if merged(cell, t):
+                want = t
+                break
+            if cell == sink or t >= deadline:
+                continue  # the sink only as the merge
+            for nxt in _moves(view, 1, cell):
+                if (nxt, t + 1) not in seen and res.allowed(1, nxt, t + 1):
+                    if nxt == sink and not merged(nxt, t + 1):
+                        continue
+                    seen.add((nxt, t + 1))
+                    queue.append((nxt, t + 1))
+    route = astar(view, res, 1, src, 0, goal, deadline)
+    if want is None:
+        assert route is None
+        return
+    assert route is not None and len(route) - 1 == want
+    assert merged(route[-1], want) and sink not in route[:-1]
+    _legal(view, res, 1, route)
+
+
+def _soft_costs(view, hard, soft_zone, d, deadline, penalty):
+    """Per state cost of being there, and the cost of parking at the sink from cycle t."""
+    cycles = deadline + 1
+    z = soft_zone[np.minimum(np.arange(cycles), soft_zone.shape[0] - 1)].astype(int)
+    sx, sy = view.droplets[d].sink
+    park = [penalty * int(z[t:, sx, sy].sum()) + penalty * 100 * int(soft_zone[-1, sx, sy])
+            for t in range(cycles)]
+    return z * penalty, park
+
+
+def _dijkstra(view, hard, soft_zone, d, deadline, penalty):
+    """The least cost of a legal route to the sink by ``deadline`` (cycles + penalties)."""
+    cost, park = _soft_costs(view, hard, soft_zone, d, deadline, penalty)
+    src, sink = view.droplets[d].source, view.droplets[d].sink
+    if view.blocked[src] and view.start_block(d) is None or not hard.allowed(d, src, 0):
+        return None
+    start = int(cost[0][src])
+    heap, best = [(start, 0, src)], {(src, 0): start}
+    while heap:
+        g, t, cell = heapq.heappop(heap)
+        if best[(cell, t)] != g:
+            continue
+        if cell == sink:
+            return g  # entered only where it can stay, its parking cost paid on entry
+        if t >= deadline:
+            continue
+        for nxt in _moves(view, d, cell):
+            if not hard.allowed(d, nxt, t + 1):
+                continue
+            ng = g + 1 + int(cost[t + 1][nxt])
+            if nxt == sink:
+                if not hard.can_park(d, nxt, t + 1):
+                    continue
+                ng += park[t + 1]
+            if ng < best.get((nxt, t + 1), 1 << 60):
+                best[(nxt, t + 1)] = ng
+                heapq.heappush(heap, (ng, t + 1, nxt))
+    return None
+
+
+@settings(max_examples=120, deadline=None)
+@given(chips_with_routes(max_side=6), st.sampled_from([1, 8]))
+def test_soft_zones_match_dijkstra(case, penalty):
+    """With soft zones A* returns a least-cost route (cycles + penalties), as Dijkstra."""
+    problem, walks = case
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    hard, soft = Reservations(view), Reservations(view)
+    for j, r in walks.items():
+        (soft if j == 1 else hard).reserve(j, r)
+    deadline = problem.timing_constraint
+    src, sink = sub.nets[0].sources[0], sub.nets[0].sink
+    route = astar(view, hard, 0, src, 0, Goal(sink), deadline, soft_zone=soft.zone,
+                  penalty=penalty)
+    want = _dijkstra(view, hard, soft.zone, 0, deadline, penalty)
+    if want is None:
+        assert route is None
+        return
+    assert route is not None and route[0] == src and route[-1] == sink
+    _legal(view, hard, 0, route)
+    cost, park = _soft_costs(view, hard, soft.zone, 0, deadline, penalty)
+    got = len(route) - 1 + sum(int(cost[t][c]) for t, c in enumerate(route))
+    assert got + (park[len(route) - 1] if len(route) > 1 else 0) == want
+    # Without a penalty the soft search is the plain one: the earliest arrival.
+    plain = astar(view, hard, 0, src, 0, Goal(sink), deadline)
+    assert len(plain) <= len(route)
+
+
+def test_soft_zone_detour():
+    """A droplet goes round a soft zone when the detour costs less than the penalty."""
+    sub = Subproblem(1, (), (Net("a", ((0, 2),), (6, 2)), Net("b", ((3, 2),), (3, 2))))
+    view = TimeExpandedView(Problem("p", 7, 7, (sub,), 30), sub)
+    hard, soft = Reservations(view), Reservations(view)
+    soft.reserve(1, [(3, 2)])  # parked in the middle of the straight way
+    route = astar(view, hard, 0, (0, 2), 0, Goal((6, 2)), 30, soft_zone=soft.zone)
+    assert len(route) - 1 == 10  # round the 3x3 zone: 4 cycles more than the straight 6
+    assert all(max(abs(x - 3), abs(y - 2)) > 1 for x, y in route)
+    assert astar(view, hard, 0, (0, 2), 0, Goal((6, 2)), 30) == [(k, 2) for k in range(7)]
+    with pytest.raises(ValueError):
+        astar(view, hard, 0, (0, 2), 0, Goal((6, 2), follow=((6, 2),)), 30, soft_zone=soft.zone)
+
+
+def test_router_declares_its_work_and_params():
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (7, 7)),))
+    view = TimeExpandedView(Problem("p", 8, 8, (sub,), 30), sub)
+    r = AStarRouter()
+    assert r.name == "astar" and r.complete and r.optimal and r.work == 0
+    assert r.get_params() == {"max_expansions": None}
+    assert AStarRouter(**r.get_params()).get_params() == r.get_params()
+    r(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30)
+    first = r.work
+    r(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30)
+    assert first > 0 and r.work == 2 * first  # deterministic: the same call, the same work
+    stats = SearchStats()
+    astar(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30, stats=stats)
+    assert stats.units() == first and stats.expansions >= 14
+    bounded = AStarRouter(max_expansions=3)
+    assert not bounded.complete and bounded.optimal
+    assert bounded(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30) is None
+    for bad in (0, -5, 2.5, True):
+        with pytest.raises(ValueError, match="max_expansions"):
+            AStarRouter(max_expansions=bad)
