@@ -1,4 +1,9 @@
-"""The IACA per-droplet router (scheduler.ants), judged by the validator, A* and hand counts."""
+"""The IACA per-droplet router (scheduler.ants), judged by the validator, A* and hand counts.
+
+The router declares itself ``complete`` and ``optimal``, so wherever A* (itself checked
+against a BFS from the rules in test_sched_astar.py) finds a route the ants must find one
+arriving at the same cycle, and where A* finds none the ants must return None too.
+"""
 
 from __future__ import annotations
 
@@ -51,32 +56,52 @@ def chips(draw):
 @settings(max_examples=25, deadline=None)
 @given(chips(), st.integers(0, 3))
 def test_ant_routes_are_legal_one_by_one(problem, seed):
-    """Droplets routed one after another: every step legal, the validator accepts the lot."""
+    """Droplets routed one after another: a route wherever A* has one, at A*'s arrival, every
+    step legal; the validator accepts the lot. A droplet with no route stays unrouted."""
     sub = problem.subproblems[0]
     view = TimeExpandedView(problem, sub)
     res = Reservations(view)
-    router = AntRouter(seed=seed)
+    router, exact = AntRouter(seed=seed), AStarRouter()
     routes = []
     for d, drop in enumerate(view.droplets):
         path = router(view, res, d, drop.source, 0, Goal(drop.sink), 30)
+        want = exact(view, res, d, drop.source, 0, Goal(drop.sink), 30)
+        assert (path is None) == (want is None)  # complete
         if path is None:
-            return  # the ants may fail; the scheduler's repair loop handles that
+            continue
+        assert len(path) == len(want)  # optimal
         assert path[0] == drop.source and path[-1] == drop.sink
         _legal_steps(view, res, d, path, 0)
         res.reserve(d, path)
         routes.append(DropletRoute(drop.net.name, drop.source, drop.sink, path))
+    assert routes  # not vacuous: the first droplet always has one (blockages never enclose)
+    # Validate the routed nets (the unrouted ones are left out of the problem).
+    names = {r.net for r in routes}
+    part = Subproblem(sub.index, sub.blocks, tuple(n for n in sub.nets if n.name in names))
     sol = Solution(problem.name, [SubproblemSolution(sub.index, True, routes)])
-    assert validate(problem, sol) == []
+    assert validate(Problem(problem.name, problem.width, problem.height, (part,), 30), sol) == []
 
 
 @settings(max_examples=10, deadline=None)
 @given(chips())
 def test_scheduler_with_ants_is_accepted_by_validator(problem):
-    """Through the prioritised scheduler: a routed subproblem always validates."""
+    """Through the prioritised scheduler: a routed subproblem always validates, a failure
+    says why; each net alone is routed exactly when A* routes it, at A*'s arrival."""
     sub = problem.subproblems[0]
     out = PrioritizedScheduler(AntRouter(seed=0), time_limit=2.0).solve(problem, sub, 30)
     if out.routed:
         assert validate(problem, Solution(problem.name, [out])) == []
+    else:
+        assert out.reason
+    for net in sub.nets:
+        alone = Subproblem(sub.index, sub.blocks, (net,))
+        one = Problem(problem.name, problem.width, problem.height, (alone,), 30)
+        ants = PrioritizedScheduler(AntRouter(seed=0), time_limit=2.0).solve(one, alone, 30)
+        exact = PrioritizedScheduler(AStarRouter(), time_limit=2.0).solve(one, alone, 30)
+        assert ants.routed == exact.routed
+        if ants.routed:
+            assert ants.latest_arrival == exact.latest_arrival
+            assert validate(one, Solution(problem.name, [ants])) == []
 
 
 @settings(max_examples=20, deadline=None)
@@ -117,6 +142,23 @@ def test_turning_term_prefers_straight_routes():
         view, Reservations(view), 0, (0, 0), 0, Goal((7, 6)), 20
     )
     assert count_turns(greedy) == 1  # the greedy first ant goes straight, turns once
+
+
+def test_same_calls_same_routes_and_work():
+    """No clock: two routers with the same seed give the same routes and the same work."""
+    sub = Subproblem(
+        1, (Rect(3, 2, 4, 5),), (Net("a", ((0, 0),), (8, 7)), Net("b", ((8, 0),), (0, 7)))
+    )
+    p = Problem("s", 9, 9, (sub,), 30)
+
+    def once():
+        r = AntRouter(seed=7)
+        out = PrioritizedScheduler(r, time_limit=1.0).solve(p, sub, 30)
+        return [d.route for d in out.droplets], r.work, r.stats.calls
+
+    first = once()
+    assert first[1] > 0 and first[2] > 0
+    assert once() == first
 
 
 def test_seed_reproduces():
@@ -231,8 +273,9 @@ def test_lookahead_fails_exactly_when_astar_does(problem, tight):
         q = exact(view, res, d, drop.source, 0, Goal(drop.sink), deadline)
         assert (p is None) == (q is None)
         if p is None:
-            return
-        assert len(p) >= len(q)  # A* is the earliest arrival
+            continue  # proven: no route by this deadline (A* agrees); the next droplet
+        assert len(p) == len(q)  # optimal: A*'s earliest arrival
+        _legal_steps(view, res, d, p, 0)
         res.reserve(d, p)
 
 
@@ -263,7 +306,7 @@ def test_tight_window_gives_astars_earliest_arrival(problem, greedy_stop):
         q = exact(view, res, d, drop.source, 0, Goal(drop.sink), 30)
         assert (p is None) == (q is None)
         if p is None:
-            return
+            continue
         assert len(p) == len(q)
         _legal_steps(view, res, d, p, 0)
         res.reserve(d, p)
