@@ -87,6 +87,13 @@ class Budget:
         """Raise :class:`OutOfBudget` if the budget is already spent."""
         self.charge(0)
 
+    def until(self, fraction: float) -> Budget:
+        """A child budget that ends when this one has spent ``fraction`` of its limit."""
+        units = max(0, int(fraction * self.limit) - self.spent)
+        child = Budget(units / WORK_PER_SECOND, self.wall_cap, _parent=self)
+        child._t0 = self._t0
+        return child
+
     def share(self, fraction: float) -> Budget:
         """A child budget of ``fraction`` of the units left; its charges count here too."""
         child = Budget(fraction * self.left / WORK_PER_SECOND, self.wall_cap, _parent=self)

@@ -6,7 +6,9 @@ are held at their sources at cycle 0 so earlier ones keep clear of them. A 3-pin
 one droplet to the sink, then the other with a ``follow`` goal: it meets its mate's route
 anywhere and rides along with it from the merge on.
 
-When a net cannot be routed by the deadline the repair loop runs, within the time budget:
+When a net cannot be routed by the deadline the repair loop runs, within the work budget
+(:mod:`scheduler.budget`: the router's counted work, so the result does not depend on the
+machine or its load):
 
 1. rip-up and reroute (concession): find the net's best route with only the waiting
    droplets in the way, rip up the routed nets that conflict with it, route the failed net,
@@ -35,17 +37,18 @@ net alone on the chip) is met.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
-from heapq import heappop, heappush
 
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Net, Problem, Rect, Subproblem, SubproblemSolution
+from scheduler.astar import SearchStats, astar
 from scheduler.base import DropletRouter, Goal
+from scheduler.bounds import lower_bound
+from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget
 from scheduler.view import Reservations, TimeExpandedView
 
-__all__ = ["PrioritizedScheduler", "Unit", "initial_order", "routes_conflict"]
+__all__ = ["PrioritizedScheduler", "Unit", "initial_order", "routes_conflict", "units_of"]
 
 
 @dataclass(frozen=True)
@@ -60,7 +63,8 @@ def _dist(a: Cell, b: Cell) -> int:
     return abs(a[0] - b[0]) + abs(a[1] - b[1])
 
 
-def _units(view: TimeExpandedView) -> list[Unit]:
+def units_of(view: TimeExpandedView) -> list[Unit]:
+    """The nets of the view as units, in net order."""
     by_net: dict[int, list[int]] = {}
     for d, drop in enumerate(view.droplets):
         by_net.setdefault(drop.net_index, []).append(d)
@@ -136,82 +140,13 @@ def _impossible(view: TimeExpandedView) -> str:
     return ""
 
 
-def _soft_route(
-    view: TimeExpandedView,
-    hard: Reservations,
-    soft_zone: np.ndarray,
-    d: int,
-    deadline: int,
-    penalty: int = 8,
-) -> list[Cell] | None:
-    """Droplet ``d``'s route that honours ``hard`` and crosses the zones counted in
-    ``soft_zone`` (a :attr:`Reservations.zone`) as little as possible: each cycle in one costs
-    ``penalty`` extra cycles. A* over (cell, cycle)."""
-    w, h = view.width, view.height
-    ncell = w * h
-    cycles = deadline + 1
-
-    def slices(a: np.ndarray) -> np.ndarray:
-        if a.shape[0] >= cycles:
-            return a[:cycles]
-        return np.concatenate([a, np.repeat(a[-1:], cycles - a.shape[0], axis=0)])
-
-    ok = (slices(hard.allowed_masks(d)) & view.passable_mask(d)[None]).reshape(-1).tolist()
-    zone = slices(soft_zone).astype(np.int64)
-    cost = (zone.reshape(cycles, -1) * penalty).reshape(-1).tolist()
-    sx, sy = view.droplets[d].sink
-    sink = sx * h + sy
-    col = hard.park_column(d, (sx, sy))
-    park_ok = slices(col[:, None])[:, 0].tolist()
-    tail = zone[:, sx, sy]
-    forever = int(soft_zone[-1, sx, sy]) * penalty * 100
-    park_cost = (np.cumsum(tail[::-1])[::-1] * penalty + forever).tolist()
-    sb = view.start_block(d)
-    inblock = sb.reshape(-1).tolist() if sb is not None else None
-    nbrs = view.neighbours()
-    src = view.droplets[d].source
-    c0 = src[0] * h + src[1]
-    if not ok[c0]:
-        return None
-    # A* with the BFS distance (every cycle costs at least one) and the deadline as bounds.
-    far = view.distances(d)
-    if far[c0] < 0:
-        return None
-    best = {c0: cost[c0]}
-    parent: dict[int, int] = {}
-    heap = [(cost[c0] + far[c0], cost[c0], c0)]
-    while heap:
-        _, g, s = heappop(heap)
-        if best.get(s, -1) != g:
-            continue
-        t, c = divmod(s, ncell)
-        if c == sink and park_ok[t]:
-            out = []
-            while True:
-                out.append(divmod(s % ncell, h))
-                if s == c0:
-                    break
-                s = parent[s]
-            return [(int(x), int(y)) for x, y in reversed(out)]
-        if c == sink or t + 1 >= cycles:
-            continue
-        t1 = t + 1
-        base = t1 * ncell
-        for nc in nbrs[c]:
-            ns = base + nc
-            if not ok[ns]:
-                continue
-            hv = far[nc]
-            if hv < 0 or t1 + hv > deadline:
-                continue
-            if inblock is not None and inblock[nc] and not inblock[c]:
-                continue
-            ng = g + 1 + cost[ns] + (park_cost[t1] if nc == sink else 0)
-            if ng < best.get(ns, 1 << 60):
-                best[ns] = ng
-                parent[ns] = s
-                heappush(heap, (ng + hv, ng, ns))
-    return None
+def _hold(res: Reservations, view: TimeExpandedView, d: int, mode: str) -> None:
+    """Hold a droplet not (or no longer) routed at its source: at cycle 0 only (``"start"``),
+    or parked there until it is routed (``"wait"``)."""
+    if mode == "wait":
+        res.reserve(d, [view.droplets[d].source])
+    else:
+        res.hold(d, view.droplets[d].source)
 
 
 def _reversed_view(problem: Problem, sub: Subproblem) -> TimeExpandedView | None:
@@ -251,16 +186,14 @@ def _unreverse(rview: TimeExpandedView, routes: dict[int, list[Cell]], t_star: i
     return out
 
 
-class _OutOfTime(Exception):
-    pass
-
-
 class PrioritizedScheduler:
     """Routes a subproblem net by net with ``router``, repairing failures (module doc).
 
-    * ``time_limit``: CPU seconds (of this process) for one subproblem, repair and post-pass
-      included (None: 4.5 s); CPU rather than wall time, so a busy machine does not change
-      the result;
+    * ``time_limit``: the work budget for one subproblem in reference seconds (see
+      :mod:`scheduler.budget`), repair and post-pass included (None: 4.5); counted work, not
+      a clock, so the result is the same on any machine and under any load;
+    * ``wall_cap``: a wall-clock safety net in seconds (None: off); the result's reason says
+      when it fired;
     * ``seed``: for the random orders of the repair loop (and nothing else);
     * ``improve``: run the post-pass that lowers the latest arrival; it gives up after
       ``improve_tries`` failed searches for one cycle less (None: the number of nets, at
@@ -277,6 +210,7 @@ class PrioritizedScheduler:
         router: DropletRouter,
         *,
         time_limit: float | None = None,
+        wall_cap: float | None = None,
         seed: int = 0,
         improve: bool = True,
         max_rips: int = 3,
@@ -288,6 +222,17 @@ class PrioritizedScheduler:
     ):
         self.router = router
         self.time_limit = 4.5 if time_limit is None else float(time_limit)
+        if not self.time_limit > 0:
+            raise ValueError(f"time_limit must be positive, not {time_limit}")
+        if not 0 <= forward_share <= 1:
+            raise ValueError(f"forward_share must be in [0, 1], not {forward_share}")
+        for name, v in (("max_rips", max_rips), ("max_restarts", max_restarts),
+                        ("max_start_stalls", max_start_stalls)):
+            if v < 0:
+                raise ValueError(f"{name} must be >= 0, not {v}")
+        if improve_tries is not None and improve_tries < 1:
+            raise ValueError(f"improve_tries must be >= 1, not {improve_tries}")
+        self.wall_cap = wall_cap
         self.seed = seed
         self.improve = improve
         self.max_rips = max_rips
@@ -296,9 +241,14 @@ class PrioritizedScheduler:
         self.reverse = reverse
         self.forward_share = forward_share
         self.improve_tries = improve_tries
-        self.complete = bool(getattr(router, "complete", False))
         self.stats: dict[str, int] = {}
-        self._mode = "start"
+        self._budget = Budget(self.time_limit, wall_cap)
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style); ``router`` is the router object."""
+        names = ("router time_limit wall_cap seed improve max_rips max_restarts "
+                 "max_start_stalls reverse forward_share improve_tries").split()
+        return {n: getattr(self, n) for n in names}
 
     # -- one droplet, one net ---------------------------------------------------------------
 
@@ -306,23 +256,33 @@ class PrioritizedScheduler:
         self, view: TimeExpandedView, res: Reservations, d: int, goal: Goal, deadline: int
     ) -> list[Cell] | None:
         start = view.droplets[d].source
-        self.stats["calls"] = self.stats.get("calls", 0) + 1
-        path = self.router(view, res, d, start, 0, goal, deadline)
-        if path is not None or self.complete:
+        path = self._call(view, res, d, start, 0, goal, deadline)
+        if path is not None or self.router.complete:
             return path
         for k in range(1, self.max_start_stalls + 1):
             if k > deadline or not res.allowed(d, start, k - 1):
                 break
-            path = self.router(view, res, d, start, k, goal, deadline)
+            path = self._call(view, res, d, start, k, goal, deadline)
             if path is not None:
                 return [start] * k + path
         return None
 
+    def _call(self, view, res, d, start, t0, goal, deadline) -> list[Cell] | None:
+        """One router call, its work charged to the budget."""
+        self.stats["calls"] = self.stats.get("calls", 0) + 1
+        w0 = self.router.work
+        try:
+            return self.router(view, res, d, start, t0, goal, deadline)
+        finally:
+            self._budget.charge(self.router.work - w0)
+
     def _route_unit(
-        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int
+        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int,
+        mode: str = "start",
     ) -> dict[int, list[Cell]] | None:
-        """Route net ``u`` in ``res`` (its droplets' holds released) and reserve it."""
-        self._check_time()
+        """Route net ``u`` in ``res`` (its droplets' holds released) and reserve it; on failure
+        its droplets are held again as ``mode`` says (see :meth:`_hold`)."""
+        self._budget.check()
         for d in u.droplets:
             if d in res.routes:
                 res.release(d)
@@ -371,22 +331,33 @@ class PrioritizedScheduler:
                 break
         if out is None:
             for d in u.droplets:
-                self._hold(res, view, d)
+                _hold(res, view, d, mode)
         return out
 
-    def _hold(self, res: Reservations, view: TimeExpandedView, d: int) -> None:
-        """Hold a droplet not (or no longer) routed at its source: at cycle 0 only, or, in
-        the "wait" mode, parked there until it is routed."""
-        if self._mode == "wait":
-            res.reserve(d, [view.droplets[d].source])
-        else:
-            res.hold(d, view.droplets[d].source)
+    def _soft(
+        self, view: TimeExpandedView, alone: Reservations, zone: np.ndarray, d: int, cap: int
+    ) -> list[Cell] | None:
+        """Droplet ``d``'s route through as few of ``zone``'s cycles as it can (space-time A*
+        with soft zones), its work charged."""
+        stats = SearchStats()
+        src, sink = view.droplets[d].source, view.droplets[d].sink
+        try:
+            return astar(view, alone, d, src, 0, Goal(sink), cap, soft_zone=zone, stats=stats)
+        finally:
+            self._budget.charge(stats.units())
+
+    def route_unit(
+        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int, budget: Budget
+    ) -> dict[int, list[Cell]] | None:
+        """Route net ``u`` around what ``res`` holds and reserve it (None: no route by
+        ``deadline``, ``res`` unchanged but for the holds), charging ``budget``."""
+        saved, self._budget = self._budget, budget
+        try:
+            return self._route_unit(view, res, u, deadline)
+        finally:
+            self._budget = saved
 
     # -- the repair loop --------------------------------------------------------------------
-
-    def _check_time(self) -> None:
-        if time.process_time() > self._t_end:
-            raise _OutOfTime
 
     def _attempt(
         self,
@@ -398,10 +369,9 @@ class PrioritizedScheduler:
     ) -> tuple[dict[int, list[Cell]] | None, Unit | None, str]:
         """Route in ``order`` with rip-up and reroute; returns (routes, None, "") or the net
         that could not be placed and why. ``mode`` says how waiting droplets are held."""
-        self._mode = mode
         res = Reservations(view)
         for d in range(len(view.droplets)):
-            self._hold(res, view, d)
+            _hold(res, view, d, mode)
         routes: dict[int, list[Cell]] = {}
         placed: dict[int, Unit] = {}
         rank = {u.net: k for k, u in enumerate(order)}
@@ -410,7 +380,7 @@ class PrioritizedScheduler:
         after: dict[int, set[int]] = {}
         while pending:
             u = pending.pop(0)
-            got = self._route_unit(view, res, u, deadline)
+            got = self._route_unit(view, res, u, deadline, mode)
             if got is not None:
                 routes.update(got)
                 placed[u.net] = u
@@ -428,15 +398,13 @@ class PrioritizedScheduler:
                 for d in loose:
                     res.release(d)
                     res.hold(d, view.droplets[d].source)
-                self._mode = "start"
-                way = self._route_unit(view, res, u, deadline)
-                self._mode = mode
+                way = self._route_unit(view, res, u, deadline, "start")
                 for d in u.droplets:
                     res.release(d)
-                    self._hold(res, view, d)
+                    _hold(res, view, d, mode)
                 for d in loose:
                     res.release(d)
-                    self._hold(res, view, d)
+                    _hold(res, view, d, mode)
                 if way is not None and rips.get(u.net, 0) < self.max_rips:
                     waiting = self._in_way(view, u, way, pending)
                     if waiting:
@@ -447,13 +415,11 @@ class PrioritizedScheduler:
                         pending = waiting + [u] + rest
                         continue
             # Concession: the net's own best route with only the waiting droplets around.
-            self._mode = "start"
             alone = Reservations(view)
             for d, drop in enumerate(view.droplets):
                 if d not in u.droplets:
                     alone.hold(d, drop.source)
-            ideal = self._route_unit(view, alone, u, deadline)
-            self._mode = mode
+            ideal = self._route_unit(view, alone, u, deadline, "start")
             if ideal is not None and len(u.droplets) == 1 and placed:
                 # Prefer the route through as few routed droplets' zones as possible, so the
                 # rip-up disturbs little.
@@ -462,8 +428,8 @@ class PrioritizedScheduler:
                 res.release(d)
                 # Detours beyond twice the direct arrival are not worth the search.
                 cap = min(deadline, 2 * len(ideal[d]) + 10)
-                soft = _soft_route(view, alone, res.zone, d, cap)
-                self._hold(res, view, d)
+                soft = self._soft(view, alone, res.zone, d, cap)
+                _hold(res, view, d, mode)
                 alone.reserve(d, ideal[d])
                 if soft is not None:
                     ideal = {d: soft}
@@ -491,7 +457,7 @@ class PrioritizedScheduler:
             for v in blockers:
                 for d in v.droplets:
                     res.release(d)
-                    self._hold(res, view, d)
+                    _hold(res, view, d, mode)
                     del routes[d]
                 del placed[v.net]
             rest = [v for v in pending if v not in waiting]
@@ -560,76 +526,90 @@ class PrioritizedScheduler:
     # -- the whole subproblem ---------------------------------------------------------------
 
     def solve(
-        self, problem: Problem, sub: Subproblem, deadline: int | None = None
+        self,
+        problem: Problem,
+        sub: Subproblem,
+        deadline: int | None = None,
+        budget: Budget | None = None,
+        horizon: int | None = None,
     ) -> SubproblemSolution:
         """Route every net of ``sub`` by ``deadline``, which defaults to (and is capped at)
         the view's horizon: the timing constraint, or ``4 * (width + height)`` cycles where
-        that is looser."""
-        t_start = time.process_time()
-        cpu0 = time.process_time()
-        self._t_end = t_start + self.time_limit
+        that is looser (``horizon`` overrides it). ``budget``: the work budget to draw on
+        (None: ``time_limit``)."""
+        budget = Budget(self.time_limit, self.wall_cap) if budget is None else budget
+        self._budget = budget
         self.stats = {}
-        view = TimeExpandedView(problem, sub)
+        view = TimeExpandedView(problem, sub, horizon=horizon)
         deadline = view.horizon if deadline is None else min(deadline, view.horizon)
-        units = _units(view)
+        out = SubproblemSolution(index=sub.index, routed=False, status="failed")
+        out.bound = lower_bound(problem, sub, view)
+        reason = _impossible(view)
+        if reason or out.bound is None:
+            out.status = "infeasible"
+            out.reason = reason or "a droplet cannot reach its sink"
+            return out
+        best, reason = self._solve_view(problem, sub, view, deadline, out.bound)
+        out.work = budget.spent / WORK_PER_SECOND
+        if best is None:
+            out.reason = reason or "no route found"
+            return out
+        out.routed, out.status = True, "feasible"
+        for d, drop in enumerate(view.droplets):
+            out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, best[d]))
+        return out
+
+    def _solve_view(
+        self, problem: Problem, sub: Subproblem, view: TimeExpandedView, deadline: int, bound: int
+    ) -> tuple[dict[int, list[Cell]] | None, str]:
+        """Forward search, then (where it applies) the reversed one, then the post-pass."""
+        budget = self._budget
+        units = units_of(view)
         rng = np.random.default_rng(self.seed)
         order = initial_order(view, units)
-        best: dict[int, list[Cell]] | None = None
-        reason = _impossible(view)
-        if reason:
-            out = SubproblemSolution(index=sub.index, routed=False, status="infeasible")
-            out.reason = reason
-            out.cpu_time = time.process_time() - cpu0
-            return out
         rview = _reversed_view(problem, sub) if self.reverse else None
-        t_end = self._t_end
-        if rview is not None:
-            # Leave time for the reversed search should the forward one fail.
-            self._t_end = t_start + self.forward_share * self.time_limit
         forward: dict = {}
+        best, reason = None, ""
+        # Leave budget for the reversed search should the forward one fail.
+        self._budget = budget.until(self.forward_share) if rview is not None else budget
         try:
             best, order, reason = self._search(
                 view, units, order, deadline, rng, self.max_restarts, forward
             )
-        except _OutOfTime:
-            best = None
-            reason = reason or "forward search out of time"
-        self._t_end = t_end
+        except OutOfBudget:
+            reason = reason or "forward search out of budget"
         try:
-            bound = self._lower_bound(view, units)
+            bound = max(bound, self._single_bound(view, units))
             if best is None and rview is not None:
                 # The reversed search until 80% of the budget, then forwards again.
-                self._t_end = min(t_end, t_start + 0.8 * self.time_limit)
-                best, why = self._solve_reversed(rview, bound, deadline, rng)
-                self._t_end = t_end
+                self._budget = budget.until(0.8)
+                try:
+                    best, why = self._solve_reversed(rview, bound, deadline, rng)
+                finally:
+                    self._budget = budget
                 reason = reason if best is not None or not why else f"{reason}; reversed: {why}"
                 if best is None:
                     best, order, _ = self._search(
                         view, units, order, deadline, rng, self.max_restarts, forward
                     )
+            self._budget = budget
             if best is not None and self.improve:
                 best, order = self._improve(view, units, order, best, rng, rview, bound)
-        except _OutOfTime:
+        except OutOfBudget as exc:
             if best is None:
-                spent = f"time budget of {self.time_limit:g} s exhausted"
+                spent = f"{exc}" if budget.wall_fired else (
+                    f"work budget of {self.time_limit:g} s exhausted")
                 reason = f"{reason}; {spent}" if reason else spent
-        out = SubproblemSolution(index=sub.index, routed=best is not None)
-        out.cpu_time = time.process_time() - cpu0
-        if best is None:
-            out.status = "failed"
-            out.reason = reason or "no route found"
-            return out
-        out.status = "feasible"
-        for d, drop in enumerate(view.droplets):
-            out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, best[d]))
-        return out
+        finally:
+            self._budget = budget
+        return best, reason
 
     def _solve_reversed(
         self, rview: TimeExpandedView, bound: int, deadline: int, rng: np.random.Generator
     ) -> tuple[dict[int, list[Cell]] | None, str]:
         """Route the time-reversed subproblem for a common arrival ``T`` from ``bound`` up:
         every droplet leaves its source as late as it can (see :func:`_reversed_view`)."""
-        units = _units(rview)
+        units = units_of(rview)
         order = initial_order(rview, units)
         step = max(1, bound // 10)
         lo, hi = bound, deadline
@@ -640,7 +620,7 @@ class PrioritizedScheduler:
             self.stats["reversed"] = self.stats.get("reversed", 0) + 1
             try:
                 got, order, why = self._search(rview, units, order, t_star, rng, 4)
-            except _OutOfTime:
+            except OutOfBudget:
                 break
             if got is not None:
                 found = _unreverse(rview, got, t_star)
@@ -654,17 +634,11 @@ class PrioritizedScheduler:
             t_star += step
         return found, why
 
-    def _lower_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
-        """The latest of the nets' arrivals each alone on the chip (with an ``optimal`` router
-        such as A*; else the largest distance around blockages)."""
+    def _single_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
+        """With an ``optimal`` router: the latest of the nets' arrivals each alone on the chip
+        (a lower bound that sees 3-pin merges); else 0."""
         bound = 0
-        for u in units:
-            sink = view.droplets[u.droplets[0]].sink
-            bound = max(bound, max(_dist(view.droplets[d].source, sink) for d in u.droplets))
-        for d, drop in enumerate(view.droplets):
-            far = view.distances(d)[drop.source[0] * view.height + drop.source[1]]
-            bound = max(bound, far)  # BFS around blockages (-1 if unreachable: no effect)
-        if not getattr(self.router, "optimal", False):
+        if not self.router.optimal:
             return bound
         for u in units:
             res = Reservations(view)
@@ -689,7 +663,8 @@ class PrioritizedScheduler:
         reversed where that applies), ``k`` a quarter of the gap to the lower bound, then
         single cycles; stops at the first target neither finds, or at the bound."""
         if bound is None:
-            bound = self._lower_bound(view, units)
+            bound = max(lower_bound(view.problem, view.sub, view) or 0,
+                        self._single_bound(view, units))
         latest = max(len(r) - 1 for r in best.values())
         step = max(1, (latest - bound) // 4)
         restarts = max(2, min(len(units), 8))
@@ -703,12 +678,12 @@ class PrioritizedScheduler:
             try:
                 got, trial, _ = self._search(view, units, trial, target, rng, restarts)
                 if got is None and rview is not None:
-                    runits = _units(rview)
+                    runits = units_of(rview)
                     rorder = initial_order(rview, runits)
                     rgot, _, _ = self._search(rview, runits, rorder, target, rng, 4)
                     if rgot is not None:
                         got, trial = _unreverse(rview, rgot, target), order
-            except _OutOfTime:
+            except OutOfBudget:
                 break
             if got is None:
                 if step == 1:

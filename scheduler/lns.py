@@ -1,0 +1,422 @@
+"""Large-neighbourhood search: the stage that makes the droplets cooperate.
+
+Prioritised routing fixes one droplet at a time, so on a dense chip an early droplet parks in
+the way of a later one and nothing can move it. This stage starts from the prioritised
+scheduler's solution and, while its work budget lasts, repeatedly *destroys* a neighbourhood
+(frees a few nets) and *repairs* it (re-inserts them around the fixed ones), as in MAPF-LNS
+and ALNS (Li et al.). A repaired solution is kept when it is not worse in the objective
+
+    (late droplets, latest arrival, droplets at the latest arrival, sum of arrivals, used cells)
+
+compared lexicographically; equal solutions are kept too, so the search walks plateaus.
+
+Neighbourhoods (the choice adapts to what has paid off, ALNS-style roulette):
+
+* ``latest``: a droplet with the latest arrival and the droplets whose routes pass closest to
+  it in space-time;
+* ``blockers``: a latest droplet and the droplets in the way of its route *alone on the chip*
+  (its ideal route), the ones that must move for it to arrive earlier;
+* ``window``: the droplets near a random space-time point of a latest droplet's route;
+* ``random``: a random subset.
+
+Repairs: the per-droplet router (A* or IACA, through the scheduler's net routing, 3-pin
+merges included) re-inserts the freed nets in a new order (a latest one first, the rest
+shuffled); or, for neighbourhoods of at most ``exact_size`` nets, the exact CP-SAT model of
+the freed droplets with the others fixed as space-time obstacles
+(:func:`scheduler.cpsat.repair`, where it is available).
+
+Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
+runs again with a relaxed horizon, and the same search minimises the number of late droplets
+first. Every answer carries the lower bound and the search stops as soon as the latest
+arrival meets it (after ``polish`` non-improving rounds that may still lower the sum of
+arrivals and the used cells).
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> from scheduler.astar import AStarRouter
+>>> from scheduler.prioritized import PrioritizedScheduler
+>>> sub = Subproblem(1, (), (Net("a", ((0, 2),), (4, 2)), Net("b", ((2, 0),), (2, 4))))
+>>> p = Problem("cross", 5, 5, (sub,), 20)
+>>> sol = LNSSolver(PrioritizedScheduler(AStarRouter())).solve(p, sub)
+>>> sol.routed, sol.latest_arrival, sol.bound, sol.status
+(True, 8, 8, 'optimal')
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from scheduler.bounds import lower_bound
+from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget
+from scheduler.prioritized import PrioritizedScheduler, Unit, routes_conflict, units_of
+from scheduler.view import Reservations, TimeExpandedView
+
+__all__ = ["NEIGHBOURHOODS", "LNSSolver"]
+
+NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
+
+Routes = dict[int, list[Cell]]
+
+
+class LNSSolver:
+    """The prioritised ``scheduler``'s solution, improved by large-neighbourhood search.
+
+    * ``time_limit``: the work budget per subproblem in reference seconds (None: the
+      scheduler's ``time_limit``); ``initial_share`` of it at most goes to the first solution;
+    * ``wall_cap``: a wall-clock safety net in seconds (None: off), reported when it fires;
+    * ``seed``: for the neighbourhood choices and the re-insertion orders;
+    * ``max_size``: the most nets freed at once (the size adapts between 2 and this);
+    * ``exact_size``: neighbourhoods of at most this many nets may be repaired by CP-SAT
+      (0: never); ``exact_time``: CP-SAT's deterministic seconds per repair;
+    * ``exact_share``: the share of the budget left after the first solution that goes to
+      the exact repair of the *whole* subproblem (CP-SAT, from the lower bound up, hinted
+      with the first solution): on small dense chips it proves the optimum outright, and
+      where it runs out it still proves a better lower bound (0: skip it); only where
+      cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
+    * ``polish``: rounds without improvement tolerated once the latest arrival meets the lower
+      bound (they may still lower the sum of arrivals and the cells; 0: stop at once);
+    * ``reaction``: the ALNS weight update rate.
+    """
+
+    def __init__(
+        self,
+        scheduler: PrioritizedScheduler,
+        *,
+        time_limit: float | None = None,
+        wall_cap: float | None = None,
+        seed: int = 0,
+        initial_share: float = 0.6,
+        max_size: int = 8,
+        exact_size: int = 6,
+        exact_time: float = 0.5,
+        exact_share: float = 0.8,
+        exact_cells: int = 5000,
+        polish: int = 8,
+        reaction: float = 0.2,
+    ):
+        if time_limit is not None and not time_limit > 0:
+            raise ValueError(f"time_limit must be positive, not {time_limit}")
+        if not 0 < initial_share <= 1:
+            raise ValueError(f"initial_share must be in (0, 1], not {initial_share}")
+        if max_size < 1:
+            raise ValueError(f"max_size must be >= 1, not {max_size}")
+        if exact_size < 0 or polish < 0:
+            raise ValueError("exact_size and polish must be >= 0")
+        if not exact_time > 0:
+            raise ValueError(f"exact_time must be positive, not {exact_time}")
+        if not 0 <= exact_share < 1:
+            raise ValueError(f"exact_share must be in [0, 1), not {exact_share}")
+        if not 0 < reaction <= 1:
+            raise ValueError(f"reaction must be in (0, 1], not {reaction}")
+        self.scheduler = scheduler
+        self.time_limit = scheduler.time_limit if time_limit is None else float(time_limit)
+        self.wall_cap = wall_cap
+        self.seed = seed
+        self.initial_share = initial_share
+        self.max_size = max_size
+        self.exact_size = exact_size
+        self.exact_time = exact_time
+        self.exact_share = exact_share
+        self.exact_cells = exact_cells
+        self.polish = polish
+        self.reaction = reaction
+        self.name = f"{scheduler.router.name}+lns"
+        self.stats: dict[str, int] = {}
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style)."""
+        names = ("scheduler time_limit wall_cap seed initial_share max_size exact_size "
+                 "exact_time exact_share exact_cells polish reaction").split()
+        return {n: getattr(self, n) for n in names}
+
+    # -- the whole subproblem ---------------------------------------------------------------
+
+    def solve(
+        self, problem: Problem, sub: Subproblem, budget: Budget | None = None
+    ) -> SubproblemSolution:
+        """Route ``sub``: the prioritised solution, then LNS until the budget or the bound."""
+        budget = Budget(self.time_limit, self.wall_cap) if budget is None else budget
+        self.stats = {}
+        view = TimeExpandedView(problem, sub)
+        small = view.width * view.height * len(view.droplets) <= self.exact_cells
+        # On a small chip the exact stage is the better use of the budget: the first solution
+        # only needs to give it a hint.
+        share = min(self.initial_share, 0.25) if small and self.exact_share else self.initial_share
+        first = self.scheduler.solve(problem, sub, budget=budget.until(share))
+        if first.status == "infeasible":
+            return first
+        deadline = view.horizon
+        bound = max(first.bound or 0, lower_bound(problem, sub, view) or 0)
+        routes = None
+        if first.routed:
+            routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
+        if small and self.exact_share > 0 and (routes is None or first.latest_arrival > bound):
+            routes, bound, proven = self._exact_whole(problem, sub, first, routes, bound, budget)
+            if proven:
+                return self._result(view, sub, routes, deadline, bound, budget)
+        if routes is None:
+            # Feasibility first: a relaxed horizon, then LNS brings the late droplets in.
+            relaxed = max(2 * view.horizon, 4 * (view.width + view.height))
+            view = TimeExpandedView(problem, sub, horizon=relaxed)
+            again = self.scheduler.solve(problem, sub, budget=budget.until(0.9), horizon=relaxed)
+            if not again.routed:
+                first.work = budget.spent / WORK_PER_SECOND
+                first.bound = bound
+                return first
+            routes = {d: list(r.route) for d, r in enumerate(again.droplets)}
+        routes = self._search(view, routes, deadline, bound, budget)
+        return self._result(view, sub, routes, deadline, bound, budget)
+
+    def _exact_whole(self, problem, sub, first, routes, bound, budget):
+        """CP-SAT on the whole subproblem with a share of the budget: (routes, bound, proven)."""
+        from scheduler.cpsat import CPSATSolver
+
+        share = self.exact_share * budget.left / WORK_PER_SECOND
+        if share <= 0.01:
+            return routes, bound, False
+        cp = CPSATSolver(seed=self.seed, time_limit=share, wall_cap=self.wall_cap)
+        got = cp.solve(problem, sub, hint=first if first.routed else None)
+        self.stats["exact_whole"] = got.status
+        try:
+            budget.charge(got.work * WORK_PER_SECOND)
+        except OutOfBudget:
+            pass
+        if got.bound is not None:
+            bound = max(bound, got.bound)
+        if got.routed and (routes is None or got.latest_arrival <= first.latest_arrival):
+            routes = {d: list(r.route) for d, r in enumerate(got.droplets)}
+        proven = got.routed and got.status == "optimal"
+        return routes, bound, proven
+
+    def _result(self, view, sub, routes, deadline, bound, budget) -> SubproblemSolution:
+        """The solution of ``routes`` with its bound and work."""
+        out = SubproblemSolution(index=sub.index, routed=False, bound=bound)
+        out.work = budget.spent / WORK_PER_SECOND
+        late = [d for d, r in routes.items() if len(r) - 1 > deadline]
+        if late:
+            names = sorted({view.droplets[d].net.name for d in late})
+            out.status = "failed"
+            out.reason = (
+                f"{len(late)} droplet(s) of nets {', '.join(map(repr, names[:5]))} arrive after "
+                f"cycle {deadline} (best found within the budget)"
+            )
+            return out
+        out.routed, out.status = True, "feasible"
+        if max(len(r) - 1 for r in routes.values()) == bound:
+            out.status = "optimal"
+        for d, drop in enumerate(view.droplets):
+            out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, routes[d]))
+        return out
+
+    # -- the search -------------------------------------------------------------------------
+
+    def _search(
+        self, view: TimeExpandedView, routes: Routes, deadline: int, bound: int, budget: Budget
+    ) -> Routes:
+        """Destroy and repair while the budget lasts; returns the best routes."""
+        rng = np.random.default_rng(self.seed)
+        units = units_of(view)
+        unit_of = {d: u for u in units for d in u.droplets}
+        res = Reservations(view)
+        for d, r in routes.items():
+            res.reserve(d, r)
+        key = _objective(view, routes, deadline)
+        weights = np.ones(len(NEIGHBOURHOODS))
+        ops = np.ones(2)  # repair by the router, by CP-SAT
+        size = min(4, self.max_size, len(units))
+        stale = 0
+        while len(units) > 1:
+            if key[1] <= bound and key[0] == 0:
+                if stale >= self.polish:
+                    break
+            try:
+                budget.check()
+                k = int(rng.choice(len(NEIGHBOURHOODS), p=weights / weights.sum()))
+                free = self._neighbourhood(NEIGHBOURHOODS[k], view, routes, units, unit_of,
+                                           size, rng, budget)
+                exact = len(free) <= self.exact_size and key[0] == 0
+                op = int(rng.choice(2, p=ops / ops.sum())) if exact else 0
+                if op == 1:
+                    new = self._exact(view, res, routes, free, key, rng, budget)
+                else:
+                    new = self._repair(view, res, routes, free, key, deadline, rng, budget)
+            except OutOfBudget:
+                break
+            self.stats["rounds"] = self.stats.get("rounds", 0) + 1
+            score = 0.0
+            if new is not None:
+                new_key = _objective(view, new, deadline)
+                if new_key < key:
+                    score, stale = 3.0, 0
+                    self.stats["improved"] = self.stats.get("improved", 0) + 1
+                else:
+                    score, stale = 1.0, stale + 1
+                routes, key = new, new_key
+            else:
+                stale += 1
+            weights[k] = (1 - self.reaction) * weights[k] + self.reaction * max(score, 0.1)
+            ops[op] = (1 - self.reaction) * ops[op] + self.reaction * max(score, 0.1)
+            # Grow the neighbourhood while repairs fail to improve; shrink after a success.
+            if score >= 3.0:
+                size = max(2, size - 1)
+            elif stale and stale % 4 == 0:
+                size = min(self.max_size, len(units), size + 1)
+        return routes
+
+    def _repair(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        routes: Routes,
+        free: list[Unit],
+        key: tuple,
+        deadline: int,
+        rng: np.random.Generator,
+        budget: Budget,
+    ) -> Routes | None:
+        """Re-insert the ``free`` nets (in ``res``, in place); the new routes or None (then
+        ``res`` is as before)."""
+        latest = key[1]
+        cap = min(view.horizon, latest) if key[0] == 0 else view.horizon
+        freed = [d for u in free for d in u.droplets]
+        for d in freed:
+            res.release(d)
+            res.hold(d, view.droplets[d].source)
+        # A latest net first (it gets the best way through), the others in a random order.
+        late = [u for u in free if max(len(routes[d]) - 1 for d in u.droplets) == latest]
+        rest = [u for u in free if u not in late]
+        order = late[:1] + [rest[i] for i in rng.permutation(len(rest))] + late[1:]
+        got: Routes = {}
+        ok = True
+        for u in order:
+            placed = self.scheduler.route_unit(view, res, u, cap, budget)
+            if placed is None:
+                ok = False
+                break
+            got.update(placed)
+        if ok:
+            new = dict(routes)
+            new.update(got)
+            return new
+        for d in freed:
+            if d in res.routes:
+                res.release(d)
+            res.reserve(d, routes[d])
+        return None
+
+    def _exact(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        routes: Routes,
+        free: list[Unit],
+        key: tuple,
+        rng: np.random.Generator,
+        budget: Budget,
+    ) -> Routes | None:
+        """Re-route the ``free`` nets with CP-SAT around the fixed others (``res`` updated)."""
+        from scheduler.cpsat import repair_result
+
+        freed = [d for u in free for d in u.droplets]
+        got = repair_result(
+            view.problem, view.sub, routes, freed, min(view.horizon, key[1]),
+            seed=int(rng.integers(1 << 30)), time_limit=self.exact_time, view=view,
+        )
+        self.stats["exact"] = self.stats.get("exact", 0) + 1
+        budget.charge(got.work * WORK_PER_SECOND)
+        if got.routes is None:
+            return None
+        for d in freed:
+            res.release(d)
+            res.reserve(d, got.routes[d])
+        return got.routes
+
+    # -- neighbourhoods ---------------------------------------------------------------------
+
+    def _neighbourhood(
+        self,
+        kind: str,
+        view: TimeExpandedView,
+        routes: Routes,
+        units: list[Unit],
+        unit_of: dict[int, Unit],
+        size: int,
+        rng: np.random.Generator,
+        budget: Budget,
+    ) -> list[Unit]:
+        """``size`` nets to free, chosen by the neighbourhood ``kind``."""
+        arrivals = {d: len(r) - 1 for d, r in routes.items()}
+        latest = max(arrivals.values())
+        lates = [d for d, a in arrivals.items() if a == latest]
+        anchor = lates[int(rng.integers(len(lates)))]
+        if kind == "random":
+            picked = [units[i] for i in rng.permutation(len(units))[:size]]
+            if unit_of[anchor] not in picked:
+                picked[-1:] = [unit_of[anchor]]
+            return picked
+        pos = _positions(routes, latest + 1)
+        if kind == "blockers":
+            ideal = self._ideal(view, unit_of[anchor], budget)
+            blockers = [
+                v for v in units
+                if v is not unit_of[anchor]
+                and ideal is not None
+                and any(routes_conflict(view, i, ideal[i], j, routes[j])
+                        for i in ideal for j in v.droplets)
+            ]
+            rng.shuffle(blockers)
+            picked = [unit_of[anchor]] + blockers[: size - 1]
+            if len(picked) >= size:
+                return picked
+            kind = "latest"  # fill up with the nearest
+        if kind == "window":
+            t = int(rng.integers(latest + 1))
+            centre = pos[anchor, t]
+            lo, hi = max(0, t - 3), t + 4
+            near = np.abs(pos[:, lo:hi] - centre).max(axis=2).min(axis=1)
+        else:
+            near = np.abs(pos - pos[anchor][None]).max(axis=2).min(axis=1)
+        near = near + rng.random(len(near)) * 0.5  # ties broken at random
+        picked: list[Unit] = []
+        for d in np.argsort(near, kind="stable"):
+            u = unit_of[int(d)]
+            if u not in picked:
+                picked.append(u)
+            if len(picked) >= size:
+                break
+        if unit_of[anchor] not in picked:
+            picked[-1:] = [unit_of[anchor]]
+        return picked
+
+    def _ideal(self, view: TimeExpandedView, u: Unit, budget: Budget) -> Routes | None:
+        """Net ``u``'s route alone on the chip (the others only at their sources at cycle 0)."""
+        alone = Reservations(view)
+        for d, drop in enumerate(view.droplets):
+            if d not in u.droplets:
+                alone.hold(d, drop.source)
+        return self.scheduler.route_unit(view, alone, u, view.horizon, budget)
+
+
+def _positions(routes: Routes, n: int) -> np.ndarray:
+    """``pos[d, t]``: droplet ``d``'s cell at cycles ``0..n-1`` (parked after arrival)."""
+    out = np.empty((len(routes), n, 2), dtype=np.int64)
+    for d, r in routes.items():
+        a = np.asarray(r, dtype=np.int64)
+        out[d, : len(a)] = a
+        out[d, len(a):] = a[-1]
+    return out
+
+
+def _objective(view: TimeExpandedView, routes: Routes, deadline: int) -> tuple[int, ...]:
+    """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells)."""
+    arrivals = [len(r) - 1 for r in routes.values()]
+    latest = max(arrivals)
+    pins = {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
+    cells = {c for r in routes.values() for c in r} - pins
+    return (
+        sum(a > deadline for a in arrivals),
+        latest,
+        arrivals.count(latest),
+        sum(arrivals),
+        len(cells),
+    )
