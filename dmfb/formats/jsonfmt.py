@@ -30,6 +30,9 @@ SOLUTION_FORMAT = "dmfb-solution/1"
 
 Path = tuple[str | int, ...]
 
+MAX_INT = 2**53 - 1
+"""The largest integer a document may hold (JSON's safe range; numpy's int64 holds it)."""
+
 
 def field_name(path: Path) -> str:
     """``("subproblems", 0, "index")`` -> ``"subproblems[0].index"`` (``"document"`` if empty)."""
@@ -69,6 +72,8 @@ def schema_errors(value: Any, schema: dict, root: dict | None = None,
         if not any(_TYPES[k](value) for k in kinds):
             return [(path, f"expected {' or '.join(kinds)}, got {json.dumps(value)[:40]}")]
     errors: list[tuple[Path, str]] = []
+    if _TYPES["integer"](value) and abs(value) > MAX_INT:
+        return [(path, f"integer too large: {str(value)[:24]}... (at most 2^53 - 1 in size)")]
     if "minimum" in schema and _TYPES["number"](value) and value < schema["minimum"]:
         errors.append((path, f"expected >= {schema['minimum']}, got {value}"))
     if isinstance(value, dict):
