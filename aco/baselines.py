@@ -69,7 +69,7 @@ class AntSystem(AntPlanner):
     def _initial_tau(self, env: Environment) -> np.ndarray:
         return np.full((env.n_cells, 8), self.tau0)
 
-    def _update(self, env, tau, walks, length, turns, score, best) -> None:
+    def _update(self, env, tau, walks, length, turns, score, best, elite=None) -> None:
         """Evaporation and the deposit Q / L_k of every arrived ant, eq. (5)."""
         tau *= 1.0 - self.rho
         ants = np.flatnonzero(walks.arrived)
@@ -119,7 +119,7 @@ class AntColonySystem(AntPlanner):
     def _walk_options(self, env: Environment) -> dict:
         return {"q0": self.q0, "local_update": (self.xi, self._tau0(env))}
 
-    def _update(self, env, tau, walks, length, turns, score, best) -> None:
+    def _update(self, env, tau, walks, length, turns, score, best, elite=None) -> None:
         """Global update on the best-so-far path only: ``(1 - rho) tau + rho Q / L_best``."""
         if best.edges is not None:
             e = np.unique(best.edges)

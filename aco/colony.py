@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aco.exact import Unreachable, is_reachable
+from aco.exact import Unreachable
 from aco.grid import SQRT2, STEP_COST, Cell, Environment, environment
 from aco.result import PlanResult
 
@@ -113,14 +113,14 @@ def edge_weights(
 _TABLES: dict = {}
 
 
-def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, ...]:
     """The walk's static tables for ``env`` and ``n_ants`` ants (cached for the last few).
 
     States are ``cell * 9 + label`` (label 0 = no previous move, else move ``k + 1``), plus
     the parked state ``Z = n_cells * 9`` of ants that are done. Row ``s`` of the returned
     ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]``; the second table returned is
     ``tabu[:, :8]``, the third the least number of moves from each state's cell to the goal
-    (-1 for Z). ``nxt[s, k]`` is the state
+    (-1 for Z), the fourth the walk's ``free`` buffer. ``nxt[s, k]`` is the state
     after move ``k`` from state ``s``: ``GOAL = Z + 1`` into the goal, ``DEAD = Z + 2`` for
     the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``. ``tabu[s]`` holds the
     offsets into the per-walk ``free`` array (layout ``cell * n_ants + ant``, ant added at
@@ -151,8 +151,9 @@ def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, np.ndarray, np.n
         _TABLES.clear()
     tabu8 = np.ascontiguousarray(tabu[:, :8])  # for the backtracking scans
     togo = np.append(np.repeat(moves_to_goal(env), 9), -1)  # parked ants: never doomed
-    _TABLES[key] = (env, table, tabu8, togo)
-    return table, tabu8, togo
+    free = np.ones((n + 3) * a)  # the tabu buffer, refilled by each walk (no fresh pages)
+    _TABLES[key] = (env, table, tabu8, togo, free)
+    return table, tabu8, togo, free
 
 
 def moves_to_goal(env: Environment) -> np.ndarray:
@@ -227,20 +228,33 @@ def walk(
     goal_state_base = env.flat(env.goal) * 9 + 1  # state of the goal after move k: + k
     start = env.flat(env.start)
     tables = _tables(env, na)
-    table, togo = tables[0], tables[2]
-    weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
-    if not heading_dependent:
-        weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
-    park = np.zeros((1, 8))
-    park[0, 0] = 1.0  # a parked ant always "moves" by k = 0 from Z to Z
-    weights = np.concatenate([weights, park])
+    table, togo, free = tables[0], tables[2], tables[3]
+    # heading-dependent eta without a local update (IACA): the walk gathers an ant's eta row
+    # and its cell's tau row per step and multiplies them, instead of building the whole
+    # (n_cells * 9, 8) table of products every iteration (that was most of an iteration's
+    # setup on large maps)
+    split = heading_dependent and local_update is None
+    if split:
+        weights = _padded_eta(eta)
+        tau_rows = tau[env.nbr] if tau.ndim == 1 else tau
+        if alpha != 1.0:
+            tau_rows = tau_rows**alpha
+        tau_rows = np.concatenate([tau_rows, np.ones((1, 8))])
+        cell_of = _cell_of_state(n)
+    else:
+        weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
+        if not heading_dependent:
+            weights = np.repeat(weights, 9, axis=0)  # same row for every previous heading
+        park = np.zeros((1, 8))
+        park[0, 0] = 1.0  # a parked ant always "moves" by k = 0 from Z to Z
+        weights = np.concatenate([weights, park])
     maxlen = int((~env.grid).sum()) + 1
     limit = max_steps if max_steps is not None else 2 * maxlen + 1
     width = limit + 3  # a parked ant keeps writing one slot further per step
     states = np.zeros((na, width), dtype=np.int64)
     states[:, 0] = start * 9
     sflat = states.reshape(-1)
-    free = np.ones((n + 3) * na)
+    free.fill(1.0)
     free[n * na:(n + 1) * na] = 0.0  # the sentinel: illegal moves look like visited cells
     lanes = np.arange(na)
     lane_col = lanes[:, None]
@@ -290,6 +304,10 @@ def walk(
     maxred, accumulate = np.maximum.reduce, np.add.accumulate
     multiply, less_equal, popcount, add = np.multiply, np.less_equal, np.bitwise_count, np.add
     take_w, take_row, take_free, take_next = weights.take, table.take, free.take, row_flat.take
+    if split:
+        cidx = np.empty(na, dtype=np.int64)
+        tw = np.empty((na, 8))
+        take_cell, take_tau = cell_of.take, tau_rows.take
     backtrack = trap == "backtrack"
     steps = 0
     while n_alive and steps < limit:
@@ -301,6 +319,10 @@ def walk(
                 greedy = rng.random((chunk, na)) < q0
         steps += 1
         take_w(ph, 0, w, "clip")
+        if split:
+            take_cell(ph, None, cidx, "clip")
+            take_tau(cidx, 0, tw, "clip")
+            w *= tw
         take_row(ph, 0, row, "clip")
         tb += lane_col
         free[own] = 0.0  # the ant's own cell joins its tabu list
@@ -347,6 +369,32 @@ def walk(
     cells, moves = np.divmod(states, 9)
     moves -= 1
     return Walks(cells, moves, depth, arrived, trapped, steps)
+
+
+_PADDED: dict = {}
+
+
+def _padded_eta(eta: np.ndarray) -> np.ndarray:
+    """``eta`` with the parked state's row ``[1, 0, ..., 0]`` appended (cached per array)."""
+    hit = _PADDED.get(id(eta))
+    if hit is not None and hit[0] is eta:
+        return hit[1]
+    park = np.zeros((1, 8))
+    park[0, 0] = 1.0  # a parked ant always "moves" by k = 0 from Z to Z
+    out = np.concatenate([eta, park])
+    if len(_PADDED) >= 4:
+        _PADDED.clear()
+    _PADDED[id(eta)] = (eta, out)
+    return out
+
+
+def _cell_of_state(n: int) -> np.ndarray:
+    """The cell of each state ``cell * 9 + label``; ``n`` (the ones row) for Z."""
+    hit = _PADDED.get(("cells", n))
+    if hit is None:
+        hit = np.append(np.repeat(np.arange(n), 9), n)
+        _PADDED[("cells", n)] = hit
+    return hit
 
 
 def _local_update(tau, weights, eta, ph, k, z, alpha, xi, tau0) -> None:
@@ -458,9 +506,12 @@ class AntPlanner:
         trap: str = "backtrack",
         max_steps: int | str | None = "auto",
         prune: bool = False,
+        patience: int | None = None,
     ):
         if int(n_ants) < 1 or int(n_iterations) < 1:
             raise ValueError("n_ants and n_iterations must be positive")
+        if patience is not None and int(patience) < 1:
+            raise ValueError("patience must be a positive integer or None")
         if not 0.0 < rho < 1.0:
             raise ValueError("rho must lie in (0, 1)")
         if trap not in TRAP_MODES:
@@ -480,6 +531,7 @@ class AntPlanner:
             raise ValueError("max_steps must be a positive integer, 'auto' or None")
         self.max_steps = max_steps
         self.prune = bool(prune)
+        self.patience = None if patience is None else int(patience)
 
     def step_limit(self, grid: np.ndarray) -> int | None:
         """The walk's step budget: ``"auto"`` is ``2 * (rows + cols)``, ``None`` unbounded.
@@ -511,7 +563,9 @@ class AntPlanner:
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
-        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
+        return {
+            k: v for k, v in vars(self).items() if not k.startswith("_") and k != "progress"
+        }
 
     # hooks ------------------------------------------------------------------------------
     def _heuristic(self, env: Environment) -> np.ndarray:  # pragma: no cover - abstract
@@ -523,8 +577,13 @@ class AntPlanner:
     def _walk_options(self, env: Environment) -> dict:
         return {}
 
-    def _update(self, env, tau, walks, length, turns, score, best) -> None:  # pragma: no cover
-        raise NotImplementedError
+    def _update(self, env, tau, walks, length, turns, score, best, elite=None) -> None:
+        """Evaporate and deposit (``elite``: (edges, score) of an improved iteration-best)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def _improve(self, env: Environment, cells: np.ndarray) -> list[int] | None:
+        """An optional local search on the iteration-best path (flat cells); None = off."""
+        return None
 
     # the run ----------------------------------------------------------------------------
     def plan(
@@ -535,14 +594,15 @@ class AntPlanner:
         env = environment(
             grid, start, goal, corner_cutting=self.corner_cutting, connectivity=self.connectivity
         )
-        if not is_reachable(
-            env.grid, env.start, env.goal,
-            corner_cutting=self.corner_cutting, connectivity=self.connectivity,
-        ):
+        if not np.isfinite(env.field[env.flat(env.start)]):  # the distance field, not A*
             raise Unreachable(f"goal {env.goal} is unreachable from start {env.start}")
-        result = PlanResult(self.name, [], x=self.x, y=self.y, seed=seed, params=self.get_params())
+        result = PlanResult(
+            self.name, [], x=self.x, y=self.y, seed=seed, params=self.get_params(),
+            preset=getattr(self, "preset", None),
+        )
         if env.start == env.goal:  # nothing to search (and S = 0 would break Q / S)
             result.path = [env.start]
+            result.stop_reason = "start is the goal"
             result.elapsed_s = time.perf_counter() - t0
             return result
         rng = np.random.default_rng(seed)
@@ -550,6 +610,8 @@ class AntPlanner:
         tau = self._initial_tau(env)
         options = self._walk_options(env)
         best = _Best()
+        result.stop_reason = "n_iterations"
+        it = 0
         for it in range(1, self.n_iterations + 1):
             walks = walk(
                 env, tau, eta, self.n_ants, rng, alpha=self.alpha,
@@ -559,16 +621,35 @@ class AntPlanner:
             length, turns = walks.lengths_and_turns()
             score = self.x * length + self.y * turns
             key = score if self.minimise == "score" else length
+            elite = None
             if walks.arrived.any():
                 a = int(np.argmin(key))
-                if key[a] < best.key - 1e-9:
-                    best.key, best.iteration = float(key[a]), it
-                    best.path = walks.path(a, env)
-                    best.edges = walks.edge_index(np.array([a]))[0]
-                    best.length, best.turns, best.score = (
-                        float(length[a]), int(turns[a]), float(score[a])
+                cand_path = walks.path(a, env)
+                cand = (float(key[a]), float(length[a]), int(turns[a]), float(score[a]))
+                cand_edges = None
+                n_ls = min(getattr(self, "ls_ants", 1), int(walks.arrived.sum()))
+                for b in np.argsort(key, kind="stable")[:n_ls].tolist():
+                    better = self._improve(env, walks.cells[b, : walks.depth[b]])
+                    if better is None:
+                        break
+                    cells = np.asarray(better, dtype=np.int64)
+                    b_len, b_turns, b_edges = _path_stats(env, cells)
+                    b_score = self.x * b_len + self.y * b_turns
+                    b_key = b_score if self.minimise == "score" else b_len
+                    if b_key < cand[0] - 1e-9:
+                        cand = (b_key, b_len, b_turns, b_score)
+                        cand_path = [env.cell(c) for c in cells]
+                        cand_edges = b_edges
+                        elite = (b_edges, b_score)
+                if cand[0] < best.key - 1e-9:
+                    best.key, best.iteration = cand[0], it
+                    best.path = cand_path
+                    best.edges = (
+                        cand_edges if cand_edges is not None
+                        else walks.edge_index(np.array([a]))[0]
                     )
-            self._update(env, tau, walks, length, turns, score, best)
+                    best.length, best.turns, best.score = cand[1], cand[2], cand[3]
+            self._update(env, tau, walks, length, turns, score, best, elite)
             result.best_length_per_iteration.append(best.length)
             result.best_turns_per_iteration.append(best.turns)
             result.best_score_per_iteration.append(best.score)
@@ -578,11 +659,42 @@ class AntPlanner:
             )
             result.trapped_per_iteration.append(int(walks.trapped.sum()))
             result.abandoned_per_iteration.append(int((~arrived).sum()))
+            if self.progress is not None:
+                self.progress(it, self.n_iterations, best.score)
+            if (
+                self.patience is not None and best.path is not None
+                and it - best.iteration >= self.patience
+            ):
+                result.stop_reason = "patience"
+                break
         result.path = best.path or []
-        result.iterations = self.n_iterations
+        result.iterations = it
         result.converged_iteration = best.iteration
         result.elapsed_s = time.perf_counter() - t0
         return result
+
+    progress = None
+    """An optional callback ``progress(iteration, n_iterations, best_score)`` per iteration
+    (set on the instance; not a parameter: it does not change the result)."""
+
+
+def _path_stats(env: Environment, cells: np.ndarray) -> tuple[float, int, np.ndarray]:
+    """Length L, turns T and the flat edge indices ``cell * 8 + k`` of a path of flat cells."""
+    w = env.grid.shape[1]
+    r, c = np.divmod(cells, w)
+    dr, dc = np.diff(r), np.diff(c)
+    code = (dr + 1) * 3 + (dc + 1)
+    k = _CODE_TO_K[code]
+    diag = (dr != 0) & (dc != 0)
+    length = float((~diag).sum() + diag.sum() * SQRT2)
+    turns = int((k[1:] != k[:-1]).sum())
+    return length, turns, cells[:-1] * 8 + k
+
+
+_CODE_TO_K = np.full(9, -1, dtype=np.int64)
+for _k, (_dr, _dc) in enumerate(((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1),
+                                 (-1, -1))):
+    _CODE_TO_K[(_dr + 1) * 3 + (_dc + 1)] = _k
 
 
 @dataclass

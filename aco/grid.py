@@ -221,7 +221,9 @@ class Environment:
     """Everything a colony needs about one map and move rule, precomputed as arrays.
 
     ``nbr`` is :func:`neighbour_table`; ``cost[k]`` the step cost; ``dist_goal[i]`` the
-    Euclidean distance of cell ``i`` to the goal (used by eq. (7) and the goal heuristic).
+    Euclidean distance of cell ``i`` to the goal (used by eq. (7) and the goal heuristic);
+    ``field[i]`` the obstacle-aware distance of cell ``i`` to the goal (the length of a
+    shortest path under the move rule, :func:`distance_field`; inf where unreachable).
     """
 
     grid: np.ndarray
@@ -231,6 +233,7 @@ class Environment:
     connectivity: int
     nbr: np.ndarray
     dist_goal: np.ndarray
+    field: np.ndarray
 
     @property
     def n_cells(self) -> int:
@@ -265,4 +268,34 @@ def environment(
     rows, cols = np.divmod(np.arange(h * w), w)
     dist_goal = np.hypot(rows - goal[0], cols - goal[1])
     nbr = neighbour_table(grid, corner_cutting=corner_cutting, connectivity=connectivity)
-    return Environment(grid, start, goal, corner_cutting, connectivity, nbr, dist_goal)
+    field = distance_field(nbr, goal[0] * w + goal[1])
+    return Environment(grid, start, goal, corner_cutting, connectivity, nbr, dist_goal, field)
+
+
+def distance_field(nbr: np.ndarray, goal: int) -> np.ndarray:
+    """Shortest-path length from every cell to the flat cell ``goal`` (inf: unreachable).
+
+    One label-correcting sweep from the goal over the neighbour table (legal moves are
+    symmetric, so distances *to* the goal are distances *from* it): each round relaxes only
+    the neighbours of the cells improved in the round before, so the work is a few passes over
+    the free cells. Exact for the step costs 1 and sqrt(2); not an exact solver of the
+    planning problem (it ignores turns), just the obstacle-aware yardstick of the heuristic.
+
+    >>> nbr = neighbour_table(parse_map("0 0 0\\n1 1 0\\n0 0 0"))
+    >>> [round(float(v), 3) for v in distance_field(nbr, 0)[[2, 5, 6]]]
+    [2.0, 3.0, 6.0]
+    """
+    n = nbr.shape[0]
+    dist = np.full(n + 1, np.inf)  # the sentinel n stays inf
+    dist[goal] = 0.0
+    frontier = np.array([goal], dtype=np.int64)
+    while frontier.size:
+        nb = nbr[frontier]
+        cand = dist[frontier][:, None] + STEP_COST[None, :]
+        ok = (nb < n) & (cand < dist[nb] - 1e-12)
+        if not ok.any():
+            break
+        j, c = nb[ok], cand[ok]
+        np.minimum.at(dist, j, c)
+        frontier = np.unique(j)
+    return dist[:n]

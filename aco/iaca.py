@@ -52,20 +52,40 @@ import numpy as np
 from aco.colony import AntPlanner, euclid_table
 from aco.grid import Environment
 from aco.heuristics import TURN_MODES, direction_term, turning_term
+from aco.localsearch import rays, straighten
 
 DEPOSIT_MODES = ("all", "iteration_best", "best_so_far")
-DIRECTION_MODES = ("paper", "power", "progress")
+DIRECTION_MODES = ("paper", "power", "progress", "field")
 PHEROMONE_MODES = ("edge", "cell")
 
 
-class IACA(AntPlanner):
-    """The improved ant colony algorithm; defaults are the paper's section 5 settings.
+PAPER = dict(
+    n_ants=50, n_iterations=200, alpha=1.0, beta=6.0, rho=0.1, Q=10.0, x=1.0, y=1.0,
+    turn_mode="paper", direction="paper", pheromone="edge", tau0=1.0, deposit="all",
+    tau_ratio=0.01, tau_limits=None, corner_cutting=False, connectivity=8, trap="backtrack",
+    max_steps="auto", prune=False, patience=None, local_search=False, ls_ants=1,
+)
+"""IACA exactly as printed (section 5's settings, eq. (7) as printed), for Table 1."""
 
-    Parameters: ``n_ants`` m = 50, ``n_iterations`` NC_max = 200, ``alpha`` = 1, ``beta`` = 6,
-    ``rho`` = 0.1, ``Q`` = 10, ``x`` = 1, ``y`` = 1 (eq. (9)); and the options documented in
-    the module docstring: ``turn_mode``, ``direction``, ``pheromone``, ``tau0``, ``deposit``,
-    ``tau_ratio``, ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``,
-    ``max_steps``, ``prune``.
+ROBUST = dict(
+    PAPER, turn_mode="circular", direction="field", deposit="iteration_best", beta=8.0,
+    local_search=True, ls_ants=5, patience=50,
+)
+"""The best configuration of ``benchmarks/aco_robustness.py`` (see docs/aco.md)."""
+
+PRESETS = {"robust": ROBUST, "paper": PAPER}
+DEFAULT_PRESET = "robust"
+
+
+class IACA(AntPlanner):
+    """The improved ant colony algorithm; ``preset`` gives the values of the parameters not
+    passed (``"robust"``, the default, or ``"paper"``: section 5's settings as printed).
+
+    Parameters: ``n_ants`` m, ``n_iterations`` NC_max, ``alpha``, ``beta``, ``rho``, ``Q``,
+    ``x``, ``y`` (eq. (9)); and the options documented in the module docstring:
+    ``turn_mode``, ``direction``, ``pheromone``, ``tau0``, ``deposit``, ``tau_ratio``,
+    ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``, ``max_steps``, ``prune``,
+    ``patience``, ``local_search``, ``ls_ants``. See :data:`PRESETS`.
     """
 
     name = "iaca"
@@ -75,47 +95,100 @@ class IACA(AntPlanner):
     def __init__(
         self,
         *,
-        n_ants: int = 50,
-        n_iterations: int = 200,
-        alpha: float = 1.0,
-        beta: float = 6.0,
-        rho: float = 0.1,
-        Q: float = 10.0,
-        x: float = 1.0,
-        y: float = 1.0,
-        turn_mode: str = "paper",
-        direction: str = "paper",
-        pheromone: str = "edge",
-        tau0: float = 1.0,
-        deposit: str = "all",
-        tau_ratio: float = 0.01,
+        preset: str = DEFAULT_PRESET,
+        n_ants: int | None = None,
+        n_iterations: int | None = None,
+        alpha: float | None = None,
+        beta: float | None = None,
+        rho: float | None = None,
+        Q: float | None = None,
+        x: float | None = None,
+        y: float | None = None,
+        turn_mode: str | None = None,
+        direction: str | None = None,
+        pheromone: str | None = None,
+        tau0: float | None = None,
+        deposit: str | None = None,
+        tau_ratio: float | None = None,
         tau_limits: tuple[float, float] | None = None,
-        corner_cutting: bool = False,
-        connectivity: int = 8,
-        trap: str = "backtrack",
-        max_steps: int | str | None = "auto",
-        prune: bool = False,
+        corner_cutting: bool | None = None,
+        connectivity: int | None = None,
+        trap: str | None = None,
+        max_steps: int | str | None = "preset",
+        prune: bool | None = None,
+        patience: int | None | str = "preset",
+        local_search: bool | None = None,
+        ls_ants: int | None = None,
     ):
+        if preset not in PRESETS:
+            raise ValueError(f"preset must be one of {tuple(PRESETS)}, not {preset!r}")
+        given = {k: v for k, v in locals().items() if k not in ("self", "preset", "__class__")}
+        p = dict(PRESETS[preset])
+        for k, v in given.items():
+            # None means "the preset's value", except for the two options where None is a
+            # value of its own (unbounded walk, no early stop): there "preset" means that
+            if k in ("max_steps", "patience"):
+                if v != "preset":
+                    p[k] = v
+            elif v is not None:
+                p[k] = v
         super().__init__(
-            n_ants=n_ants, n_iterations=n_iterations, alpha=alpha, beta=beta, rho=rho, Q=Q,
-            x=x, y=y, corner_cutting=corner_cutting, connectivity=connectivity, trap=trap,
-            max_steps=max_steps, prune=prune,
+            n_ants=p["n_ants"], n_iterations=p["n_iterations"], alpha=p["alpha"],
+            beta=p["beta"], rho=p["rho"], Q=p["Q"], x=p["x"], y=p["y"],
+            corner_cutting=p["corner_cutting"], connectivity=p["connectivity"], trap=p["trap"],
+            max_steps=p["max_steps"], prune=p["prune"], patience=p["patience"],
         )
-        if turn_mode not in TURN_MODES:
-            raise ValueError(f"turn_mode must be one of {TURN_MODES}, not {turn_mode!r}")
-        if direction not in DIRECTION_MODES:
-            raise ValueError(f"direction must be one of {DIRECTION_MODES}, not {direction!r}")
-        if pheromone not in PHEROMONE_MODES:
-            raise ValueError(f"pheromone must be one of {PHEROMONE_MODES}, not {pheromone!r}")
-        if deposit not in DEPOSIT_MODES:
-            raise ValueError(f"deposit must be one of {DEPOSIT_MODES}, not {deposit!r}")
-        self.turn_mode = turn_mode
-        self.direction = direction
-        self.pheromone = pheromone
-        self.tau0 = float(tau0)
-        self.deposit = deposit
-        self.tau_ratio = float(tau_ratio)
-        self.tau_limits = tuple(tau_limits) if tau_limits is not None else None
+        for name, value, allowed in (
+            ("turn_mode", p["turn_mode"], TURN_MODES),
+            ("direction", p["direction"], DIRECTION_MODES),
+            ("pheromone", p["pheromone"], PHEROMONE_MODES),
+            ("deposit", p["deposit"], DEPOSIT_MODES),
+        ):
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, not {value!r}")
+        if not 0.0 < float(p["tau_ratio"]) < 1.0:
+            raise ValueError("tau_ratio (tau_min / tau_max) must lie in (0, 1)")
+        self.preset = preset
+        self.turn_mode = p["turn_mode"]
+        self.direction = p["direction"]
+        self.pheromone = p["pheromone"]
+        self.tau0 = float(p["tau0"])
+        self.deposit = p["deposit"]
+        self.tau_ratio = float(p["tau_ratio"])
+        tl = p["tau_limits"]
+        self.tau_limits = tuple(tl) if tl is not None else None
+        self.local_search = bool(p["local_search"])
+        if int(p["ls_ants"]) < 1:
+            raise ValueError("ls_ants must be a positive integer")
+        self.ls_ants = int(p["ls_ants"])
+        self._rays = None
+        self._ls_cache: dict = {}
+
+    @classmethod
+    def paper(cls, **overrides) -> IACA:
+        """IACA exactly as printed (the ``"paper"`` preset), e.g. for Table 1."""
+        return cls(preset="paper", **overrides)
+
+    @classmethod
+    def robust(cls, **overrides) -> IACA:
+        """The default ``"robust"`` preset (distance-field heuristic, local search)."""
+        return cls(preset="robust", **overrides)
+
+    def _improve(self, env: Environment, cells: np.ndarray) -> list[int] | None:
+        """With ``local_search``, the iteration-best path straightened (:mod:`aco.localsearch`)."""
+        if not self.local_search:
+            return None
+        if self._rays is None or self._rays[0] is not env:
+            self._rays = (env, rays(env))
+            self._ls_cache = {}
+        key = cells.tobytes()
+        hit = self._ls_cache.get(key)
+        if hit is None:
+            hit = straighten(cells.tolist(), env, self._rays[1], self.x, self.y)
+            if len(self._ls_cache) > 4096:
+                self._ls_cache.clear()
+            self._ls_cache[key] = hit
+        return hit
 
     def _heuristic(self, env: Environment) -> np.ndarray:
         """``(phi + gamma)^beta`` per ``(cell, previous label 0..8, move k)``, flattened.
@@ -125,7 +198,11 @@ class IACA(AntPlanner):
         """
         d_ij, d_jg, d_ig = euclid_table(env)
         with np.errstate(invalid="ignore", divide="ignore"):
-            if self.direction == "progress":
+            if self.direction == "field":
+                field = np.append(env.field, np.inf)
+                gain = field[:, None][: env.n_cells] - field[env.nbr]
+                phi = np.clip(0.5 * (1.0 + gain / d_ij), 0.0, 1.0)
+            elif self.direction == "progress":
                 phi = 0.5 * (1.0 + (d_ig - d_jg) / d_ij)
             else:
                 phi = direction_term(d_ig, d_ij, d_jg)
@@ -150,10 +227,16 @@ class IACA(AntPlanner):
         hi = m_dep * self.Q / (self.rho * best.score)
         return self.tau_ratio * hi, hi
 
-    def _update(self, env, tau, walks, length, turns, score, best) -> None:
-        """Evaporate (eq. (5)), deposit Q/S_k (eq. (8)), clip to [tau_min, tau_max] (eq. (10))."""
+    def _update(self, env, tau, walks, length, turns, score, best, elite=None) -> None:
+        """Evaporate (eq. (5)), deposit Q/S_k (eq. (8)), clip to [tau_min, tau_max] (eq. (10)).
+
+        ``elite``: the iteration-best path after the local search, ``(edges, score)``; it
+        deposits in place of the ant it came from.
+        """
         tau *= 1.0 - self.rho
-        if self.deposit == "best_so_far":
+        if self.deposit == "iteration_best" and elite is not None:
+            self._deposit(env, tau, elite[0], np.full(elite[0].size, self.Q / elite[1]))
+        elif self.deposit == "best_so_far":
             if best.edges is not None:
                 amount = np.full(best.edges.size, self.Q / best.score)
                 self._deposit(env, tau, best.edges, amount)

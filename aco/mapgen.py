@@ -48,6 +48,14 @@ def block_map(size: int, density: float, max_block: int, rng: np.random.Generato
     return grid
 
 
+def scattered_map(size: int, density: float, rng: np.random.Generator) -> np.ndarray:
+    """Single obstacle cells, each cell blocked with probability ``density``; corners clear."""
+    grid = rng.random((size, size)) < density
+    grid[:3, :3] = False
+    grid[-3:, -3:] = False
+    return grid
+
+
 def paper_like_map(
     size: int,
     *,

@@ -45,10 +45,15 @@ def plot_map(ax, grid: np.ndarray, paths: Mapping[str, list], title: str = "") -
             ax.plot(cols, rows, "-", color=_colour(name, i), linewidth=1.6, label=name)
     first = next((p for p in paths.values() if p), None)
     if first:
-        ax.plot(first[0][1], first[0][0], "o", color="tab:orange", markersize=6)
-        ax.plot(first[-1][1], first[-1][0], "*", color="tab:orange", markersize=9)
+        ax.plot(first[0][1], first[0][0], "o", color="tab:orange", markersize=6,
+                linestyle="none", label="start")
+        ax.plot(first[-1][1], first[-1][0], "*", color="tab:orange", markersize=9,
+                linestyle="none", label="goal")
     ax.set_title(title or "paths")
-    ax.legend(loc="lower left", fontsize=7)
+    # below the map, never over it: a legend inside would hide obstacles and path cells
+    n = sum(1 for p in paths.values() if p) + (2 if first else 0)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=min(max(n, 1), 5),
+              fontsize=7, frameon=False)
 
 
 def plot_convergence(ax, results: Mapping[str, PlanResult], title: str = "") -> None:

@@ -23,9 +23,13 @@ class PlanResult:
     ``(row, col)`` cells, start first). The ``*_per_iteration`` lists hold the best-so-far
     values after each iteration (1-based iteration ``i`` at index ``i - 1``).
     ``converged_iteration`` is the iteration at which the final best path was first found
-    (Table 1's "minimum number of iterations"); 0 for exact searches. ``trapped_per_iteration``
-    counts the ants that hit a dead end during each iteration (and backtracked out of it, or
-    were abandoned); ``abandoned_per_iteration`` the ants that never reached the goal.
+    (Table 1's "minimum number of iterations"); 0 for exact searches. ``iterations`` is the
+    number of iterations run and ``stop_reason`` why the run ended: ``"n_iterations"`` (all
+    ran) or ``"patience"`` (``patience`` iterations without a better path; the last best was
+    found at ``converged_iteration``). ``preset`` names the preset of the planner, if any.
+    ``trapped_per_iteration`` counts the ants that hit a dead end during each iteration (and
+    backtracked out of it, or were abandoned); ``abandoned_per_iteration`` the ants that never
+    reached the goal.
     """
 
     algorithm: str
@@ -43,6 +47,8 @@ class PlanResult:
     abandoned_per_iteration: list[int] = field(default_factory=list)
     elapsed_s: float = 0.0
     params: dict[str, Any] = field(default_factory=dict)
+    preset: str | None = None
+    stop_reason: str = ""
 
     @property
     def length(self) -> float:
@@ -81,6 +87,8 @@ class PlanResult:
             "y": self.y,
             "converged_iteration": self.converged_iteration,
             "iterations": self.iterations,
+            "stop_reason": self.stop_reason,
+            "preset": self.preset,
             "trapped_ants": self.trapped_ants,
             "abandoned_ants": self.abandoned_ants,
             "trapped_per_iteration": list(self.trapped_per_iteration),

@@ -109,7 +109,8 @@ def test_bound_stops_ants_that_cannot_win():
     assert not w.arrived.any()  # the only path has length 6 > 2.5
     w = walk(env, flat, flat, 20, np.random.default_rng(0), bound=6.0)
     assert w.arrived.all()
-    r = IACA(n_ants=8, n_iterations=6, deposit="iteration_best", prune=True).plan(SMALL, seed=2)
+    planner = IACA.paper(n_ants=8, n_iterations=6, deposit="iteration_best", prune=True)
+    r = planner.plan(SMALL, seed=2)
     assert r.path[-1] == (7, 7) and r.abandoned_ants > 0
 
 

@@ -62,7 +62,7 @@ def test_length_and_turns_of_a_path():
 def test_iaca_heuristic_table_matches_eq6():
     grid = np.zeros((4, 5), dtype=bool)
     env = environment(grid, (0, 0), (3, 4))
-    planner = IACA(beta=1.0)
+    planner = IACA.paper(beta=1.0)
     eta = planner._heuristic(env).reshape(env.n_cells, 9, 8)
     i = env.flat((1, 1))
     d_ig = math.hypot(2, 3)
@@ -83,7 +83,7 @@ def corridor():
 
 def test_iaca_update_eq5_eq8_eq10_on_a_corridor():
     grid = corridor()
-    p = IACA(n_ants=2, n_iterations=1, rho=0.1, Q=10.0, tau_ratio=0.01)
+    p = IACA.paper(n_ants=2, n_iterations=1, rho=0.1, Q=10.0, tau_ratio=0.01)
     env = environment(grid)
     tau = p._initial_tau(env)
     w = walk(env, tau, p._heuristic(env), 2, np.random.default_rng(0), heading_dependent=True)
@@ -100,7 +100,7 @@ def test_iaca_update_eq5_eq8_eq10_on_a_corridor():
     assert tau[used, 2] == pytest.approx(0.9 + 20 / 3)
     # unused edges evaporate to 0.9, above tau_min = 0.667
     assert tau[used, 6] == pytest.approx(0.9)
-    p2 = IACA(n_ants=2, tau_limits=(0.95, 5.0))
+    p2 = IACA.paper(n_ants=2, tau_limits=(0.95, 5.0))
     tau2 = p2._initial_tau(env)
     p2._update(env, tau2, w, length, turns, score, Best)
     assert tau2[used, 2] == pytest.approx(5.0) and tau2[used, 6] == pytest.approx(0.95)

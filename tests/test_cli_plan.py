@@ -52,7 +52,10 @@ def test_human_summary_and_file_map(capsys, tmp_path):
     m = tmp_path / "m.txt"
     m.write_text("0 0 0\n0 1 0\n0 0 0\n")
     rc, out, _ = run(capsys, "plan", str(m), "--start", "0,0", "--goal", "2,2", *FAST)
-    assert rc == 0 and "iaca: length 4.000, turns 1" in out
+    assert rc == 0 and "iaca [preset robust]: length 4.000, turns 1" in out
+    assert "path:" not in out
+    rc, out, _ = run(capsys, "plan", str(m), "--path", *FAST)
+    assert rc == 0 and ("path: 0,0 1,0 2,0 2,1 2,2" in out or "path: 0,0 0,1 0,2 1,2 2,2" in out)
 
 
 @pytest.mark.parametrize(
@@ -71,7 +74,9 @@ def test_human_summary_and_file_map(capsys, tmp_path):
         ("0 0\n0 0\n", ["--iterations", "-3"], "--iterations must be a positive integer"),
         ("0 0\n0 0\n", ["--start", "x"], "ROW,COL"),
         ("0 0\n0 0\n", ["--rho", "2"], "rho"),
-        ("0 0\n0 0\n", ["--plot", "a.jpg"], "PNG"),
+        ("0 0\n0 0\n", ["--plot", "a.jpg"], "extension"),
+        ("0 0\n0 0\n", ["--plot", "missing/x.png"], "no such directory"),
+        ("0 0\n0 0\n", ["--patience", "-1"], "--patience"),
     ],
 )
 def test_bad_input_one_line_exit_2(capsys, tmp_path, content, args, message):

@@ -25,23 +25,29 @@ def _exact_result(name: str, exact, x: float, y: float, seed):
     return PlanResult(name, list(exact.path), x=x, y=y, seed=seed, elapsed_s=exact.elapsed_s)
 
 
-def _summary(r, exact) -> str:
-    """A human-readable block for one result."""
+def _summary(r, exact, show_path: bool) -> str:
+    """A short human-readable block for one result (the cells only with ``show_path``)."""
+    if not r.path:
+        return f"{r.algorithm}: no ant reached the goal ({r.elapsed_s:.3f} s)"
+    preset = f" [preset {r.preset}]" if r.preset else ""
     lines = [
-        f"{r.algorithm}: length {r.length:.3f}, turns {r.turns}, score {r.score:.3f} "
+        f"{r.algorithm}{preset}: length {r.length:.3f}, turns {r.turns}, score {r.score:.3f} "
         f"(x={r.x:g}, y={r.y:g}), {r.elapsed_s:.3f} s",
     ]
     if r.iterations:
+        why = {"patience": "stopped early (patience)", "n_iterations": "all iterations"}
         lines.append(
-            f"  best first found at iteration {r.converged_iteration} of {r.iterations}; "
-            f"trapped ants {r.trapped_ants}, abandoned {r.abandoned_ants}; seed {r.seed}"
+            f"  best first found at iteration {r.converged_iteration}, ran {r.iterations} "
+            f"({why.get(r.stop_reason, r.stop_reason)}); abandoned ants {r.abandoned_ants}; "
+            f"seed {r.seed}"
         )
-    if not r.path:
-        return f"{r.algorithm}: no ant reached the goal ({r.elapsed_s:.3f} s)"
+    gap = r.score - exact.score
     lines.append(
-        f"  exact optimum: min score {exact.score:.3f} (gap {r.score - exact.score:+.3f})"
+        f"  exact optimum: min score {exact.score:.3f} (gap {gap:+.3f}, "
+        f"{100 * gap / exact.score:+.1f}%)"
     )
-    lines.append("  path: " + " ".join(f"{a},{b}" for a, b in r.path))
+    if show_path:
+        lines.append("  path: " + " ".join(f"{a},{b}" for a, b in r.path))
     return "\n".join(lines)
 
 
@@ -50,26 +56,42 @@ def _run_all(names, grid, start, goal, reference, args) -> dict:
     from aco import exact as ex
     from aco.baselines import AntColonySystem, AntSystem
     from aco.iaca import IACA
+    from dmfb.progress import progress
 
     moves = {"corner_cutting": args.corner_cutting, "connectivity": args.connectivity}
-    common = dict(
+    given = dict(
         n_ants=args.ants, n_iterations=args.iterations, alpha=args.alpha, beta=args.beta,
-        rho=args.rho, Q=args.Q, x=args.x, y=args.y,
-        max_steps="auto" if args.max_steps is None else (args.max_steps or None),
-        prune=args.prune, **moves,
+        rho=args.rho, Q=args.Q,
+    )
+    steps = "preset" if args.max_steps is None else (args.max_steps or None)
+    patience = "preset" if args.patience is None else (args.patience or None)
+    iaca = IACA(
+        preset=args.preset, turn_mode=args.turn_mode, direction=args.direction,
+        deposit=args.deposit, x=args.x, y=args.y, max_steps=steps, patience=patience,
+        prune=args.prune or None, local_search=False if args.no_local_search else None,
+        **given, **moves,
+    )
+    # AS and ACS: the paper's settings (those of the paper preset) unless given
+    paper = IACA.paper().get_params()
+    common = {k: (paper[k] if v is None else v) for k, v in given.items()}
+    common.update(
+        x=args.x, y=args.y, prune=args.prune, patience=args.patience or None,
+        max_steps="auto" if args.max_steps is None else (args.max_steps or None), **moves,
     )
     results = {}
     for name in names:
-        if name == "iaca":
-            planner = IACA(turn_mode=args.turn_mode, direction=args.direction,
-                           deposit=args.deposit, **common)
-            results[name] = planner.plan(grid, start, goal, seed=args.seed)
-        elif name == "as":
-            planner = AntSystem(heuristic=args.heuristic, **common)
-            results[name] = planner.plan(grid, start, goal, seed=args.seed)
-        elif name == "acs":
-            planner = AntColonySystem(heuristic=args.heuristic, **common)
-            results[name] = planner.plan(grid, start, goal, seed=args.seed)
+        if name in ("iaca", "as", "acs"):
+            if name == "iaca":
+                planner = iaca
+            elif name == "as":
+                planner = AntSystem(heuristic=args.heuristic, **common)
+            else:
+                planner = AntColonySystem(heuristic=args.heuristic, **common)
+            with progress(planner.n_iterations, f"{name} iterations") as bar:
+                planner.progress = lambda it, total, score, bar=bar: bar.advance(
+                    note=f"best S {score:.2f}"
+                )
+                results[name] = planner.plan(grid, start, goal, seed=args.seed)
         elif name == "astar":
             sp = ex.shortest_path(grid, start, goal, **moves)
             results[name] = _exact_result("astar", sp, args.x, args.y, args.seed)
@@ -80,15 +102,21 @@ def _run_all(names, grid, start, goal, reference, args) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Plan a path and print it (or its JSON), optionally writing the figure."""
+    from dmfb.errors import InputError
+    from dmfb.io import check_output_path
+
+    if args.plot:  # before any work: a missing folder or a wrong extension fails at once
+        check_output_path(args.plot, (".png",))
+    for flag, value in (("--ants", args.ants), ("--iterations", args.iterations)):
+        if value is not None and value < 1:
+            raise InputError(f"{flag} must be a positive integer, not {value}")
+    for flag, value in (("--max-steps", args.max_steps), ("--patience", args.patience)):
+        if value is not None and value < 0:
+            raise InputError(f"{flag} must be 0 (off) or positive, not {value}")
+
     from aco import exact as ex
     from aco.grid import MapError, check_endpoints, default_endpoints, load_map, parse_cell
-    from dmfb.errors import InputError
 
-    for flag, value in (("--ants", args.ants), ("--iterations", args.iterations)):
-        if value < 1:
-            raise InputError(f"{flag} must be a positive integer, not {value}")
-    if args.max_steps is not None and args.max_steps < 0:
-        raise InputError(f"--max-steps must be 0 (unbounded) or positive, not {args.max_steps}")
     try:
         grid = load_map(args.map)
         d_start, d_goal = default_endpoints(grid)
@@ -97,8 +125,6 @@ def run(args: argparse.Namespace) -> int:
         check_endpoints(grid, start, goal)
     except MapError as exc:
         raise InputError(exc.message, file=exc.file, line=exc.line) from None
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise InputError("the figure is a PNG: name it FILE.png", file=args.plot)
     if args.y < 0 or args.x <= 0:
         raise InputError("need --x > 0 and --y >= 0")
     moves = {"corner_cutting": args.corner_cutting, "connectivity": args.connectivity}
@@ -139,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"map {args.map} ({grid.shape[0]}x{grid.shape[1]}), start {start}, goal {goal}")
         for r in results.values():
-            print(_summary(r, reference))
+            print(_summary(r, reference, args.path))
         if args.plot:
             print(f"wrote {args.plot}")
     failed = [n for n, r in results.items() if not r.path]
@@ -147,8 +173,10 @@ def run(args: argparse.Namespace) -> int:
         from dmfb.errors import RoutingError
 
         raise RoutingError(
-            f"no ant of {', '.join(failed)} reached the goal in {args.iterations} iterations "
-            "(more --ants/--iterations, --max-steps 0 or --heuristic goal may help)"
+            f"no ant of {', '.join(failed)} reached the goal in "
+            f"{results[failed[0]].iterations} iterations "
+            "(more --ants/--iterations, --max-steps 0, --preset robust or --heuristic goal "
+            "may help)"
         )
     return 0
 
@@ -168,9 +196,15 @@ def register(subparsers) -> None:
     p.add_argument("--goal", metavar="ROW,COL", help="0-based goal cell (default bottom-right)")
     p.add_argument("--algorithm", "-a", choices=ALGORITHMS, default="iaca",
                    help="all = AS, ACS and IACA on the same axes (default iaca)")
-    p.add_argument("--ants", type=int, default=50, metavar="N", help="(default 50)")
-    p.add_argument("--iterations", type=int, default=200, metavar="N",
-                   help="(default 200)")
+    p.add_argument("--preset", choices=("robust", "paper"), default="robust",
+                   help="IACA's settings: robust (default; distance-field heuristic, local "
+                   "search, early stop) or paper (section 5 as printed); the options below "
+                   "override single values")
+    p.add_argument("--ants", type=int, metavar="N", help="(default 50)")
+    p.add_argument("--iterations", type=int, metavar="N", help="(default 200)")
+    p.add_argument("--patience", type=int, metavar="N",
+                   help="stop after N iterations without a better path; 0 = off (robust "
+                   "preset: 50; paper: off)")
     p.add_argument("--max-steps", type=int, metavar="N",
                    help="step budget of an ant walk; 0 = unbounded (default 2*(rows+cols))")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -178,25 +212,30 @@ def register(subparsers) -> None:
                    help="allow a diagonal step past an obstacle corner")
     p.add_argument("--connectivity", type=int, choices=(4, 8), default=8,
                    help="4 or 8 neighbours (default 8)")
-    p.add_argument("--turn-mode", choices=("paper", "circular"), default="paper",
+    p.add_argument("--turn-mode", choices=("paper", "circular"),
                    help="IACA's turn term: |N_pi - N_ij| as printed, or the circular "
-                   "angle difference (default paper)")
-    p.add_argument("--direction", choices=("paper", "power", "progress"), default="paper",
+                   "angle difference (robust: circular)")
+    p.add_argument("--direction", choices=("paper", "power", "progress", "field"),
                    help="IACA's direction term: d_ig/(d_ij+d_jg) as printed, that to the power "
-                   "d_ig, or the progress (1 + (d_ig - d_jg)/d_ij)/2 (default paper)")
-    p.add_argument("--deposit", choices=("all", "iteration_best", "best_so_far"), default="all",
-                   help="IACA: which ants deposit pheromone (default all, as eq. (5))")
+                   "d_ig, the Euclidean progress (1 + (d_ig - d_jg)/d_ij)/2, or the same with "
+                   "the obstacle-aware distance field (robust: field)")
+    p.add_argument("--deposit", choices=("all", "iteration_best", "best_so_far"),
+                   help="IACA: which ants deposit pheromone (paper: all, as eq. (5); robust: "
+                   "iteration_best)")
+    p.add_argument("--no-local-search", action="store_true",
+                   help="IACA: no straightening of the iteration-best paths (robust preset)")
     p.add_argument("--prune", action="store_true",
                    help="stop ants once they can no longer beat the best path so far")
     p.add_argument("--heuristic", choices=("distance", "goal"), default="distance",
                    help="AS/ACS heuristic: 1/d_ij as in the paper, or 1/d_jg (default "
                    "distance)")
-    p.add_argument("--alpha", type=float, default=1.0, help="(default 1)")
-    p.add_argument("--beta", type=float, default=6.0, help="(default 6)")
-    p.add_argument("--rho", type=float, default=0.1, help="(default 0.1)")
-    p.add_argument("--Q", type=float, default=10.0, help="(default 10)")
+    p.add_argument("--alpha", type=float, help="(default 1)")
+    p.add_argument("--beta", type=float, help="(paper 6, robust 8)")
+    p.add_argument("--rho", type=float, help="(default 0.1)")
+    p.add_argument("--Q", type=float, help="(default 10)")
     p.add_argument("--x", type=float, default=1.0, help="length weight of S (default 1)")
     p.add_argument("--y", type=float, default=1.0, help="turns weight of S (default 1)")
+    p.add_argument("--path", action="store_true", help="also print the path's cells")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write the paths and curves figure")
     p.set_defaults(func=run)
