@@ -8,19 +8,25 @@ True
 
 from scheduler.api import ROUTERS, route, route_subproblem
 from scheduler.astar import AStarRouter, astar
-from scheduler.base import DropletRouter, Goal
+from scheduler.base import DropletRouter, Goal, SubproblemSolver
+from scheduler.lns import LNSSolver
 from scheduler.prioritized import PrioritizedScheduler
+from scheduler.solvers import SOLVERS, make_solver
 from scheduler.view import Reservations, TimeExpandedView
 
 __all__ = [
     "ROUTERS",
+    "SOLVERS",
     "AStarRouter",
     "DropletRouter",
     "Goal",
+    "LNSSolver",
     "PrioritizedScheduler",
     "Reservations",
+    "SubproblemSolver",
     "TimeExpandedView",
     "astar",
+    "make_solver",
     "route",
     "route_subproblem",
 ]

@@ -1,106 +1,40 @@
-"""``scheduler.route``: route every subproblem of a problem with one of the routers.
+"""``scheduler.route``: route every subproblem of a problem with one solver.
 
-Routers: ``"astar"`` (prioritised space-time A*), ``"iaca"`` (the same prioritised scheduler
-with the ant colony of :mod:`scheduler.ants` as per-droplet router) and ``"cpsat"`` (the
-exact model of :mod:`scheduler.cpsat`). The last two are imported only when asked for.
+``route(problem, solver)`` takes a built solver (:func:`scheduler.solvers.make_solver`, or any
+:class:`~scheduler.base.SubproblemSolver`); ``route(problem, router="iaca", seed=0, **params)``
+is the convenience that builds one by name: ``"iaca"`` and ``"astar"`` (the prioritised
+scheduler with that per-droplet router, improved by large-neighbourhood search unless
+``improve=False``) or ``"cpsat"`` (exact).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (4, 0)), Net("b", ((0, 4),), (4, 4))))
 >>> sol = route(Problem("p", 5, 5, (sub,), 20), router="astar")
->>> sol.routed, sol.subproblems[0].latest_arrival, sol.router
-(True, 4, 'astar')
+>>> sol.routed, sol.subproblems[0].latest_arrival, sol.subproblems[0].gap, sol.router
+(True, 4, 0.0, 'astar')
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable, Iterable
 
-from dmfb.errors import InputError, RoutingError
+from dmfb.errors import InputError
 from dmfb.model import Problem, Solution, Subproblem, SubproblemSolution
+from scheduler.base import SubproblemSolver
+from scheduler.solvers import DEFAULT_TIME_LIMIT, SOLVERS, make_solver
 
-__all__ = ["ROUTERS", "SCHEDULER_PARAMS", "route", "route_subproblem"]
+__all__ = ["DEFAULT_TIME_LIMIT", "ROUTERS", "route", "route_subproblem"]
 
-ROUTERS = ("iaca", "astar", "cpsat")
-"""The router names :func:`route` accepts."""
-
-SCHEDULER_PARAMS = (
-    "improve",
-    "improve_tries",
-    "max_rips",
-    "max_restarts",
-    "max_start_stalls",
-    "reverse",
-    "forward_share",
-)
-"""Keyword arguments that go to :class:`~scheduler.prioritized.PrioritizedScheduler`; the
-other ``router_params`` go to the per-droplet router (or to CP-SAT's ``solve_subproblem``)."""
-
-DEFAULT_TIME_LIMIT = {"astar": 4.5, "iaca": 4.5, "cpsat": 10.0}
-"""Seconds per subproblem when ``time_limit`` is None."""
-
-
-def _module(name: str, router: str):
-    try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if exc.name != name:
-            raise
-        msg = f"router {router!r} is not available: module {name} is missing"
-        raise RoutingError(msg) from None
-
-
-def _droplet_router(router: str, seed: int, params: dict):
-    if router == "astar":
-        from scheduler.astar import AStarRouter
-
-        try:
-            return AStarRouter(**params)
-        except TypeError as exc:
-            raise InputError(f"bad parameter for router 'astar': {exc}") from None
-    ants = _module("scheduler.ants", router)
-    cls = getattr(ants, "AntRouter", None)
-    if cls is None:
-        raise RoutingError("router 'iaca' is not available: scheduler.ants has no AntRouter")
-    params = dict(params)
-    params.setdefault("seed", seed)
-    try:
-        return cls(**params)
-    except TypeError as exc:
-        raise InputError(f"bad parameter for router 'iaca': {exc}") from None
+ROUTERS = SOLVERS
+"""The solver names :func:`route` accepts."""
 
 
 def route_subproblem(
-    problem: Problem,
-    sub: Subproblem,
-    router: str = "iaca",
-    seed: int = 0,
-    time_limit: float | None = None,
-    **router_params,
+    problem: Problem, sub: Subproblem, solver: SubproblemSolver
 ) -> SubproblemSolution:
-    """Route one subproblem; ``cpu_time`` is the process CPU time it took."""
-    if router not in ROUTERS:
-        raise InputError(f"unknown router {router!r} (choose from {', '.join(ROUTERS)})")
-    limit = DEFAULT_TIME_LIMIT[router] if time_limit is None else float(time_limit)
-    if limit <= 0:
-        raise InputError(f"time limit must be positive, not {time_limit}")
+    """Route one subproblem with ``solver``; ``cpu_time`` is the process CPU time it took."""
     cpu0 = time.process_time()
-    if router == "cpsat":
-        cpsat = _module("scheduler.cpsat", router)
-        params = dict(router_params)
-        params.setdefault("seed", seed)
-        try:
-            out = cpsat.solve_subproblem(problem, sub, time_limit=limit, **params)
-        except TypeError as exc:
-            raise InputError(f"bad parameter for router 'cpsat': {exc}") from None
-    else:
-        from scheduler.prioritized import PrioritizedScheduler
-
-        sched_kw = {k: router_params.pop(k) for k in SCHEDULER_PARAMS if k in router_params}
-        droplet_router = _droplet_router(router, seed, router_params)
-        sched = PrioritizedScheduler(droplet_router, time_limit=limit, seed=seed, **sched_kw)
-        out = sched.solve(problem, sub)
+    out = solver.solve(problem, sub)
     out.cpu_time = time.process_time() - cpu0
     if not out.routed and not out.reason:
         out.reason = out.status or "not routed"
@@ -109,28 +43,39 @@ def route_subproblem(
 
 def route(
     problem: Problem,
-    router: str = "iaca",
+    solver: SubproblemSolver | str | None = None,
+    *,
+    router: str | None = None,
     seed: int = 0,
     time_limit: float | None = None,
+    improve: bool = True,
     subproblems: Iterable[int] | None = None,
     progress: Callable[[int, int, SubproblemSolution], None] | None = None,
-    **router_params,
+    **params,
 ) -> Solution:
     """Route ``problem`` (all subproblems, or the 1-based indices in ``subproblems``).
 
-    * ``router``: ``"iaca"``, ``"astar"`` or ``"cpsat"``;
-    * ``seed``: for every random choice (the scheduler's repair orders, the ants, CP-SAT);
-    * ``time_limit``: seconds per subproblem (None: :data:`DEFAULT_TIME_LIMIT`);
-    * ``progress(done, total, sub_solution)``: called after each subproblem;
-    * ``router_params``: :data:`SCHEDULER_PARAMS` for the scheduler, the rest for the router
-      (``AStarRouter(max_expansions=...)``, ``AntRouter(ants=..., ...)``,
-      ``cpsat.solve_subproblem(objective=..., workers=...)``).
+    * ``solver``: a built solver, or a name (as ``router``);
+    * ``router``: ``"iaca"`` (default), ``"astar"`` or ``"cpsat"``, built with ``seed``,
+      ``time_limit`` (reference seconds of work per subproblem; None: the default, grown with
+      the problem), ``improve`` and ``params`` by :func:`~scheduler.solvers.make_solver`;
+    * ``progress(done, total, sub_solution)``: called after each subproblem.
 
     A subproblem that cannot be routed within its timing constraint comes back with
     ``routed=False`` and the ``reason``; nothing is raised for it.
     """
-    if router not in ROUTERS:
-        raise InputError(f"unknown router {router!r} (choose from {', '.join(ROUTERS)})")
+    if isinstance(solver, str):
+        if router is not None and router != solver:
+            raise InputError(f"two solver names given: {solver!r} and {router!r}")
+        router, solver = solver, None
+    if solver is None:
+        name = router or "iaca"
+        solver = make_solver(name, seed=seed, time_limit=time_limit, improve=improve,
+                             params=params)
+    else:
+        if router is not None or params or time_limit is not None:
+            raise InputError("a built solver takes no router name, time limit or parameters")
+        name = solver.name
     if subproblems is None:
         subs = list(problem.subproblems)
     else:
@@ -140,8 +85,8 @@ def route(
             raise InputError(str(exc.args[0])) from None
     out: list[SubproblemSolution] = []
     for k, sub in enumerate(subs):
-        sol = route_subproblem(problem, sub, router, seed, time_limit, **dict(router_params))
+        sol = route_subproblem(problem, sub, solver)
         out.append(sol)
         if progress is not None:
             progress(k + 1, len(subs), sol)
-    return Solution(problem.name, out, router=router, seed=seed)
+    return Solution(problem.name, out, router=name, seed=seed)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from dmfb.model import Cell
+from dmfb.model import Cell, Problem, Subproblem, SubproblemSolution
 from scheduler.view import Reservations, TimeExpandedView
 
 
@@ -87,3 +87,25 @@ class DropletRouter(Protocol):
         goal: Goal,
         deadline: int,
     ) -> list[Cell] | None: ...
+
+
+class SubproblemSolver(Protocol):
+    """Routes a whole subproblem: the seam every multi-droplet solver shares.
+
+    ``solve`` returns a :class:`~dmfb.model.SubproblemSolution` with ``bound`` (a proven
+    lower bound on the latest arrival) and ``work`` (the deterministic work spent, in
+    reference seconds) filled in; ``routed=False`` with a ``reason`` where it found nothing.
+    Implemented by :class:`~scheduler.prioritized.PrioritizedScheduler`,
+    :class:`~scheduler.lns.LNSSolver` and :class:`~scheduler.cpsat.CPSATSolver`; built by
+    :func:`scheduler.solvers.make_solver`.
+    """
+
+    name: str
+
+    def get_params(self) -> dict:
+        """The constructor parameters (scikit-learn style)."""
+        ...
+
+    def solve(self, problem: Problem, sub: Subproblem) -> SubproblemSolution:
+        """Route every net of ``sub``."""
+        ...

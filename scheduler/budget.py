@@ -25,10 +25,21 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["WORK_PER_SECOND", "Budget", "OutOfBudget"]
+__all__ = ["DEFAULT_SECONDS", "WORK_PER_SECOND", "Budget", "OutOfBudget", "default_seconds"]
 
 WORK_PER_SECOND = 1_000_000
 """Work units per budget second (one unit is about a microsecond on the reference machine)."""
+
+
+DEFAULT_SECONDS = 4.5
+"""The default budget of the routing solvers for a subproblem of up to 48 x 48 cells with 48
+droplets (every bundled benchmark)."""
+
+
+def default_seconds(width: int, height: int, droplets: int, base: float = DEFAULT_SECONDS) -> float:
+    """``base`` grown linearly with cells x droplets past 48 x 48 x 48, so that a big chip is
+    not refused for being big (its first solution alone costs about that much more)."""
+    return base * max(1.0, width * height * droplets / 48**3)
 
 
 class OutOfBudget(Exception):

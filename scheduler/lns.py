@@ -47,7 +47,7 @@ import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
 from scheduler.bounds import lower_bound
-from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget
+from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
 from scheduler.prioritized import PrioritizedScheduler, Unit, routes_conflict, units_of
 from scheduler.view import Reservations, TimeExpandedView
 
@@ -110,6 +110,7 @@ class LNSSolver:
             raise ValueError(f"reaction must be in (0, 1], not {reaction}")
         self.scheduler = scheduler
         self.time_limit = scheduler.time_limit if time_limit is None else float(time_limit)
+        """None: the default for the subproblem's size (``budget.default_seconds``)."""
         self.wall_cap = wall_cap
         self.seed = seed
         self.initial_share = initial_share
@@ -135,9 +136,13 @@ class LNSSolver:
         self, problem: Problem, sub: Subproblem, budget: Budget | None = None
     ) -> SubproblemSolution:
         """Route ``sub``: the prioritised solution, then LNS until the budget or the bound."""
-        budget = Budget(self.time_limit, self.wall_cap) if budget is None else budget
-        self.stats = {}
         view = TimeExpandedView(problem, sub)
+        if budget is None:
+            seconds = self.time_limit
+            if seconds is None:
+                seconds = default_seconds(view.width, view.height, len(view.droplets))
+            budget = Budget(seconds, self.wall_cap)
+        self.stats = {}
         small = view.width * view.height * len(view.droplets) <= self.exact_cells
         # On a small chip the exact stage is the better use of the budget: the first solution
         # only needs to give it a hint.

@@ -45,7 +45,7 @@ from dmfb.model import Cell, DropletRoute, Net, Problem, Rect, Subproblem, Subpr
 from scheduler.astar import SearchStats, astar
 from scheduler.base import DropletRouter, Goal
 from scheduler.bounds import lower_bound
-from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget
+from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
 from scheduler.view import Reservations, TimeExpandedView
 
 __all__ = ["PrioritizedScheduler", "Unit", "initial_order", "routes_conflict", "units_of"]
@@ -140,6 +140,13 @@ def _impossible(view: TimeExpandedView) -> str:
     return ""
 
 
+def _seconds(time_limit: float | None, view: TimeExpandedView) -> float:
+    """The budget: ``time_limit``, or the default for the view's size."""
+    if time_limit is not None:
+        return time_limit
+    return default_seconds(view.width, view.height, len(view.droplets))
+
+
 def _hold(res: Reservations, view: TimeExpandedView, d: int, mode: str) -> None:
     """Hold a droplet not (or no longer) routed at its source: at cycle 0 only (``"start"``),
     or parked there until it is routed (``"wait"``)."""
@@ -190,12 +197,13 @@ class PrioritizedScheduler:
     """Routes a subproblem net by net with ``router``, repairing failures (module doc).
 
     * ``time_limit``: the work budget for one subproblem in reference seconds (see
-      :mod:`scheduler.budget`), repair and post-pass included (None: 4.5); counted work, not
-      a clock, so the result is the same on any machine and under any load;
+      :mod:`scheduler.budget`), repair and post-pass included (None: 4.5, grown with cells
+      x droplets past 48 x 48 x 48, see :func:`~scheduler.budget.default_seconds`); counted
+      work, not a clock, so the result is the same on any machine and under any load;
     * ``wall_cap``: a wall-clock safety net in seconds (None: off); the result's reason says
       when it fired;
     * ``seed``: for the random orders of the repair loop (and nothing else);
-    * ``improve``: run the post-pass that lowers the latest arrival; it gives up after
+    * ``post_pass``: run the post-pass that lowers the latest arrival; it gives up after
       ``improve_tries`` failed searches for one cycle less (None: the number of nets, at
       least 3);
     * ``max_rips``: rip-ups per net before the loop restarts with a new order;
@@ -205,6 +213,8 @@ class PrioritizedScheduler:
       route the time-reversed subproblem (latest departures, see :func:`_reversed_view`).
     """
 
+    name = "prioritized"
+
     def __init__(
         self,
         router: DropletRouter,
@@ -212,7 +222,7 @@ class PrioritizedScheduler:
         time_limit: float | None = None,
         wall_cap: float | None = None,
         seed: int = 0,
-        improve: bool = True,
+        post_pass: bool = True,
         max_rips: int = 3,
         max_restarts: int = 10_000,
         max_start_stalls: int = 4,
@@ -221,9 +231,9 @@ class PrioritizedScheduler:
         improve_tries: int | None = None,
     ):
         self.router = router
-        self.time_limit = 4.5 if time_limit is None else float(time_limit)
-        if not self.time_limit > 0:
+        if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be positive, not {time_limit}")
+        self.time_limit = None if time_limit is None else float(time_limit)
         if not 0 <= forward_share <= 1:
             raise ValueError(f"forward_share must be in [0, 1], not {forward_share}")
         for name, v in (("max_rips", max_rips), ("max_restarts", max_restarts),
@@ -234,7 +244,7 @@ class PrioritizedScheduler:
             raise ValueError(f"improve_tries must be >= 1, not {improve_tries}")
         self.wall_cap = wall_cap
         self.seed = seed
-        self.improve = improve
+        self.post_pass = post_pass
         self.max_rips = max_rips
         self.max_restarts = max_restarts
         self.max_start_stalls = max_start_stalls
@@ -242,11 +252,11 @@ class PrioritizedScheduler:
         self.forward_share = forward_share
         self.improve_tries = improve_tries
         self.stats: dict[str, int] = {}
-        self._budget = Budget(self.time_limit, wall_cap)
+        self._budget = Budget(0.0)
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style); ``router`` is the router object."""
-        names = ("router time_limit wall_cap seed improve max_rips max_restarts "
+        names = ("router time_limit wall_cap seed post_pass max_rips max_restarts "
                  "max_start_stalls reverse forward_share improve_tries").split()
         return {n: getattr(self, n) for n in names}
 
@@ -537,10 +547,11 @@ class PrioritizedScheduler:
         the view's horizon: the timing constraint, or ``4 * (width + height)`` cycles where
         that is looser (``horizon`` overrides it). ``budget``: the work budget to draw on
         (None: ``time_limit``)."""
-        budget = Budget(self.time_limit, self.wall_cap) if budget is None else budget
+        view = TimeExpandedView(problem, sub, horizon=horizon)
+        if budget is None:
+            budget = Budget(_seconds(self.time_limit, view), self.wall_cap)
         self._budget = budget
         self.stats = {}
-        view = TimeExpandedView(problem, sub, horizon=horizon)
         deadline = view.horizon if deadline is None else min(deadline, view.horizon)
         out = SubproblemSolution(index=sub.index, routed=False, status="failed")
         out.bound = lower_bound(problem, sub, view)
@@ -593,12 +604,12 @@ class PrioritizedScheduler:
                         view, units, order, deadline, rng, self.max_restarts, forward
                     )
             self._budget = budget
-            if best is not None and self.improve:
+            if best is not None and self.post_pass:
                 best, order = self._improve(view, units, order, best, rng, rview, bound)
         except OutOfBudget as exc:
             if best is None:
                 spent = f"{exc}" if budget.wall_fired else (
-                    f"work budget of {self.time_limit:g} s exhausted")
+                    f"work budget of {budget.seconds:g} s exhausted")
                 reason = f"{reason}; {spent}" if reason else spent
         finally:
             self._budget = budget

@@ -95,7 +95,7 @@ def test_whatever_the_scheduler_produces_the_validator_accepts(problem):
 def test_time_reversed_search_is_accepted_too(problem):
     # forward_share=0: the forward search gets no time, so the reversed one does the work
     # (where it applies: 2-pin nets, no waste reservoir).
-    ss, sol = _solve(problem, time_limit=0.25, forward_share=0.0, improve=False)
+    ss, sol = _solve(problem, time_limit=0.25, forward_share=0.0, post_pass=False)
     if ss.routed:
         assert _illegal(problem, sol) == []
 

@@ -1,8 +1,11 @@
 """``dmfb route PROBLEM [--router iaca|astar|cpsat] [--subproblem K] [--seed N] [--time-limit S]
-[-o SOLUTION.json] [--json]``: route a benchmark, check it, report it.
+[--no-improve] [-p KEY=VALUE] [-o SOLUTION.json] [--json]``: route a benchmark, check it.
 
-Prints, per subproblem, whether it was routed, its latest arrival, used cells and CPU time
-(or the reason it failed), then a total. The result is checked by the validator; ``-o``
+Prints, per subproblem, whether it was routed, its latest arrival in cycles against the
+timing constraint, the gap to the lower bound ("optimal" when it meets it), used cells and
+CPU time (or the reason it failed), then a total saying whether the validator accepted
+every route. The solution file holds no machine-dependent figure: the same seed and
+parameters give the same bytes on any machine. The result is checked by the validator; ``-o``
 writes the solution only when every subproblem was routed and the validator accepts it
 (atomically, so no partial file is ever left). Exit status 0 only if all were routed and
 valid, 1 otherwise, 2 on bad input.
@@ -10,19 +13,20 @@ valid, 1 otherwise, 2 on bad input.
 >>> import argparse
 >>> sub = argparse.ArgumentParser().add_subparsers()
 >>> register(sub)
->>> parse_params(["ants=20", "pheromone=cell-time", "improve=false"])
-{'ants': 20, 'pheromone': 'cell-time', 'improve': False}
+>>> parse_params(["n_ants=20", "pheromone=edge-time", "greedy_stop=false"])
+{'n_ants': 20, 'pheromone': 'edge-time', 'greedy_stop': False}
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from dmfb.errors import InputError
 
 ROUTERS = ("iaca", "astar", "cpsat")
+"""The solvers (the same names as :data:`scheduler.solvers.SOLVERS`, kept here so that
+``dmfb --help`` does not import the scheduler)."""
 
 
 def parse_params(items: list[str] | None) -> dict:
@@ -50,40 +54,32 @@ def parse_params(items: list[str] | None) -> dict:
     return out
 
 
-class _Progress:
-    """A one-line progress bar on stderr, drawn only when stderr is a terminal."""
-
-    def __init__(self, total: int, stream=None):
-        self.stream = stream if stream is not None else sys.stderr
-        self.total = total
-        self.on = total > 1 and hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.failed = 0
-
-    def __call__(self, done: int, total: int, sol) -> None:
-        if not self.on:
-            return
-        self.failed += 0 if sol.routed else 1
-        width = 30
-        fill = width * done // max(total, 1)
-        bar = "#" * fill + "." * (width - fill)
-        extra = f", {self.failed} failed" if self.failed else ""
-        self.stream.write(f"\rrouting [{bar}] {done}/{total}{extra}")
-        if done == total:
-            self.stream.write("\r" + " " * (width + 40) + "\r")
-        self.stream.flush()
+def _gap_text(ss, latest: int) -> str:
+    """``optimal`` when proven, else the gap to the lower bound."""
+    if ss.bound is None:
+        return "no lower bound"
+    if latest <= ss.bound:
+        return f"optimal (lower bound {ss.bound})"
+    return f"gap {100 * (latest - ss.bound) / max(ss.bound, 1):.1f}% to lower bound {ss.bound}"
 
 
 def run(args: argparse.Namespace) -> int:
     """Route ``args.problem``; 0 if every subproblem was routed and is valid, else 1."""
-    from dmfb.io import load_problem, save_solution
+    from dmfb.formats.jsonfmt import write_solution_json
+    from dmfb.io import atomic_write_text, check_output_path, load_problem
     from dmfb.metrics import subproblem_metrics
+    from dmfb.progress import progress
     from dmfb.validate import ILLEGAL_RULES, validate
-    from scheduler import route
+    from scheduler import make_solver, route
 
-    problem = load_problem(args.problem)
+    if args.output:
+        check_output_path(args.output, (".json",))
     params = parse_params(args.param)
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise InputError(f"--time-limit must be positive, not {args.time_limit:g}")
+    problem = load_problem(args.problem)
+    solver = make_solver(
+        args.router, seed=args.seed, time_limit=args.time_limit,
+        improve=not args.no_improve, params=params,
+    )
     wanted = args.subproblem or None
     if wanted:
         known = {s.index for s in problem.subproblems}
@@ -91,27 +87,32 @@ def run(args: argparse.Namespace) -> int:
             if k not in known:
                 raise InputError(f"{problem.name} has no subproblem {k} (1..{len(known)})")
     total = len(wanted) if wanted else len(problem.subproblems)
-    solution = route(
-        problem,
-        router=args.router,
-        seed=args.seed,
-        time_limit=args.time_limit,
-        subproblems=wanted,
-        progress=_Progress(total),
-        **params,
-    )
+    with progress(total, "routing") as bar:
+
+        def step(done: int, total: int, ss) -> None:
+            if not ss.routed:
+                bar.failed()
+            bar.advance(note=f"subproblem {ss.index}")
+
+        solution = route(problem, solver, seed=args.seed, subproblems=wanted, progress=step)
+    solution.router = args.router
     violations = [v for v in validate(problem, solution, wanted) if v.rule in ILLEGAL_RULES]
     rows = []
     for ss in solution.subproblems:
-        m = subproblem_metrics(ss, problem.subproblem(ss.index))
+        sub = problem.subproblem(ss.index)
+        m = subproblem_metrics(ss, sub)
         rows.append(
             {
                 "index": ss.index,
                 "routed": ss.routed,
                 "status": ss.status,
                 "reason": ss.reason,
+                "timing_constraint": problem.deadline(sub),
                 "latest_arrival": m.latest_arrival,
+                "lower_bound": ss.bound,
+                "gap": None if ss.gap is None else round(ss.gap, 6),
                 "used_cells": m.used_cells,
+                "work": round(ss.work, 6),
                 "cpu_time": round(ss.cpu_time, 4),
                 "cells": m.cells,
             }
@@ -124,17 +125,24 @@ def run(args: argparse.Namespace) -> int:
     ok = routed == len(rows) and not violations
     written = None
     if args.output and ok:
-        save_solution(solution, args.output)
+        atomic_write_text(args.output, write_solution_json(solution, timings=False))
         written = str(args.output)
+    t_sum = sum(r["latest_arrival"] for r in done)
+    lb_sum = sum(r["lower_bound"] or 0 for r in done)
     summary = {
         "subproblems": len(rows),
         "routed": routed,
         "all_routed": routed == len(rows),
-        "valid": not violations,
+        "valid": routed == len(rows) and not violations,
         "latest_arrival_max": max((r["latest_arrival"] for r in done), default=None),
-        "latest_arrival_sum": sum(r["latest_arrival"] for r in done),
+        "latest_arrival_sum": t_sum,
+        "lower_bound_sum": lb_sum if done else None,
+        "gap": round((t_sum - lb_sum) / lb_sum, 6) if done and lb_sum else None,
+        "optimal": sum(1 for r in done if r["lower_bound"] is not None
+                       and r["latest_arrival"] <= r["lower_bound"]),
         "used_cells_sum": sum(r["used_cells"] for r in done),
         "used_cells_distinct": len(cells),
+        "work": round(sum(r["work"] for r in rows), 6),
         "cpu_time": round(sum(r["cpu_time"] for r in rows), 4),
     }
     for r in rows:
@@ -143,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
         doc = {
             "problem": problem.name,
             "router": args.router,
+            "improve": not args.no_improve,
             "seed": args.seed,
             "time_limit": args.time_limit,
             "params": params,
@@ -151,31 +160,39 @@ def run(args: argparse.Namespace) -> int:
             "violations": [v.as_dict() for v in violations],
             "output": written,
         }
-        print(json.dumps(doc, indent=2))
-    else:
-        for r in rows:
-            if r["routed"]:
-                print(
-                    f"subproblem {r['index']}: routed, latest arrival {r['latest_arrival']}, "
-                    f"used cells {r['used_cells']}, CPU {r['cpu_time']:.3f} s"
-                )
-            else:
-                print(f"subproblem {r['index']}: FAILED: {r['reason']}")
-        for v in violations:
-            print(f"violation: {v}")
-        latest = summary["latest_arrival_max"]
-        print(
-            f"{problem.name} ({args.router}): {routed} of {len(rows)} subproblems routed, "
-            f"latest arrival sum {summary['latest_arrival_sum']} max "
-            f"{'-' if latest is None else latest}, used cells {summary['used_cells_sum']} "
-            f"({summary['used_cells_distinct']} distinct), CPU {summary['cpu_time']:.2f} s"
-            + (f", {len(violations)} violations" if violations else "")
-        )
-        if args.output:
-            if written:
-                print(f"wrote {written}")
-            else:
-                print(f"not written: {args.output} (the solution is incomplete or invalid)")
+        print(json.dumps(doc, indent=2, allow_nan=False))
+        return 0 if ok else 1
+    for r, ss in zip(rows, solution.subproblems, strict=True):
+        limit = r["timing_constraint"]
+        within = f" (timing constraint {limit})" if limit is not None else ""
+        if r["routed"]:
+            print(
+                f"subproblem {r['index']}: routed, latest arrival {r['latest_arrival']} cycles"
+                f"{within}, {_gap_text(ss, r['latest_arrival'])}, used cells {r['used_cells']}, "
+                f"CPU {r['cpu_time']:.2f} s"
+            )
+        else:
+            print(f"subproblem {r['index']}: FAILED{within}: {r['reason']}")
+    for v in violations:
+        print(f"violation: {v}")
+    latest = summary["latest_arrival_max"]
+    gap = summary["gap"]
+    verdict = "all valid (checked by the validator)" if summary["valid"] else (
+        f"{len(violations)} violations" if violations else "not all routed")
+    print(
+        f"{problem.name} ({args.router}{', no improvement' if args.no_improve else ''}): "
+        f"{routed} of {len(rows)} subproblems routed, {verdict}; latest arrival sum "
+        f"{summary['latest_arrival_sum']} cycles (max {'-' if latest is None else latest}), "
+        f"{summary['optimal']} at the lower bound"
+        + (f", total gap {100 * gap:.1f}%" if gap is not None else "")
+        + f"; used cells {summary['used_cells_sum']} ({summary['used_cells_distinct']} "
+        f"distinct); CPU {summary['cpu_time']:.2f} s"
+    )
+    if args.output:
+        if written:
+            print(f"wrote {written}")
+        else:
+            print(f"not written: {args.output} (the solution is incomplete or invalid)")
     return 0 if ok else 1
 
 
@@ -183,9 +200,10 @@ def register(subparsers) -> None:
     """Add the ``route`` subcommand."""
     p = subparsers.add_parser(
         "route",
-        help="route a benchmark with the IACA, A* or CP-SAT router",
+        help="route a benchmark with the IACA, A* or CP-SAT solver",
         description="Route every subproblem of a problem file or bundled benchmark, check "
-        "the result with the validator and print per subproblem: routed, latest arrival, "
+        "the result with the validator and print per subproblem: routed, latest arrival in "
+        "cycles against the timing constraint, the gap to the lower bound (or 'optimal'), "
         "used cells, CPU time; then a total. Exit status 0 only if every subproblem was "
         "routed within its timing constraint and the solution is valid.",
     )
@@ -205,14 +223,23 @@ def register(subparsers) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="seconds per subproblem (default: the router's: astar 4.5, iaca 30, cpsat 10)",
+        help="budget per subproblem in reference seconds of work, the same on any machine "
+        "(default: iaca and astar 4.5, grown with cells x droplets past 48x48x48; cpsat 10, "
+        "CP-SAT deterministic seconds)",
+    )
+    p.add_argument(
+        "--no-improve",
+        action="store_true",
+        help="iaca/astar: the prioritised scheduler alone, without the large-neighbourhood "
+        "search that improves its solution",
     )
     p.add_argument(
         "--param",
         "-p",
         action="append",
         metavar="KEY=VALUE",
-        help="a router or scheduler parameter (repeatable), e.g. -p ants=20 -p improve=false",
+        help="a router, scheduler or improvement parameter (repeatable), e.g. -p n_ants=20 "
+        "-p max_size=6; a wrong name lists the valid ones",
     )
     p.add_argument(
         "-o",
