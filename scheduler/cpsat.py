@@ -187,6 +187,8 @@ class _Model:
     st: np.ndarray | None = None
     sx: np.ndarray | None = None
     sy: np.ndarray | None = None
+    preds: np.ndarray | None = None
+    """``preds[k]``: the states that may precede state k (stall first; -1: none)."""
     q: list = field(default_factory=list)
     """Window-presence literals and their member states (for the hint)."""
     q_members: list = field(default_factory=list)
@@ -236,15 +238,30 @@ def _build(
 
 
 def _flow(m: _Model) -> None:
-    """One cell per droplet and cycle; each state has a legal predecessor; sinks are final."""
+    """Each droplet is at its sink at the last cycle, each occupied state has a legal
+    predecessor occupied, and a sink once occupied stays so.
+
+    No "exactly one cell per cycle": every rule between droplets only forbids occupancy, so
+    extra occupied states (copies) can only make a solution harder, and :func:`_extract`
+    follows one chain of predecessors back from the sink, a legal route at least as good.
+    Dropping the per-cycle at-most-ones (tens to hundreds of literals each, which CP-SAT
+    turns into binary implications) keeps millions of clauses out of the solver. The two
+    droplets of a 3-pin net keep them (their merge is stated on whole layers).
+    """
     sp, model, xv, xn = m.space, m.model, m.xv, m.xn
     n, horizon = len(sp.drops), sp.horizon
     w, h = sp.view.width, sp.view.height
     sd, st, sx, sy, idx = m.sd, m.st, m.sx, m.sy, m.idx
+    view = sp.view
     counts = sp.live.reshape(n * (horizon + 1), -1).sum(axis=1)
     bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        model.add_exactly_one(xv[a:b])
+    for i, d in enumerate(sp.drops):
+        if view.droplets[d].net.is_three_pin:
+            for t in range(horizon + 1):
+                a, b = bounds[i * (horizon + 1) + t], bounds[i * (horizon + 1) + t + 1]
+                model.add_exactly_one(xv[a:b])
+        last = idx[i, horizon, sp.sinks[i, 0], sp.sinks[i, 1]]
+        model.add_bool_or([xv[int(last)]])
     later = np.flatnonzero(st > 0)
     ld, lt, lx, ly = sd[later], st[later], sx[later], sy[later]
     kx, ky = sp.sinks[ld, 0], sp.sinks[ld, 1]
@@ -260,6 +277,8 @@ def _flow(m: _Model) -> None:
         bad = in_block & ~sp.block[ld, pxc, pyc]
         bad |= (pxc == kx) & (pyc == ky) & ~at_sink
         preds[:, j] = np.where(bad, -1, p)
+    m.preds = np.full((len(sd), len(STEPS)), -1, dtype=np.int64)
+    m.preds[later] = preds
     for k, row in zip(later.tolist(), preds.tolist(), strict=True):
         model.add_bool_or([xn[k], *(xv[p] for p in row if p >= 0)])
     # Rule 10, stated directly for propagation (the predecessors above imply it).
@@ -482,27 +501,34 @@ def _add_cells_objective(m: _Model, dists: list | None) -> None:
     model.minimize(sum(used))
 
 
-def _hint(m: _Model, routes: dict[int, Sequence[Cell]]) -> bool:
-    """Hint the routes of the modelled droplets (a dict by view droplet index); False if some
-    route leaves the model's states (then nothing is hinted)."""
+def _hint(m: _Model, routes: dict[int, Sequence[Cell]]) -> int:
+    """Hint the routes of the modelled droplets (a dict by view droplet index) that lie in the
+    model's states; returns how many were hinted."""
     sp = m.space
     on = np.zeros(len(m.xv), dtype=bool)
+    hinted = np.zeros(len(m.xv), dtype=bool)
     t_all = np.arange(sp.horizon + 1)
+    count = 0
     for i, d in enumerate(sp.drops):
         r = routes.get(d)
         if r is None:
-            return False
+            continue
         pos = np.asarray(r, dtype=np.int64).reshape(-1, 2)
         pos = pos[np.minimum(t_all, len(pos) - 1)]
         k = m.idx[i, t_all, pos[:, 0], pos[:, 1]]
         if (k < 0).any():
-            return False
+            continue
         on[k] = True
-    for v, val in zip(m.xv, on.tolist(), strict=True):
-        m.model.add_hint(v, val)
-    for lit, mem in zip(m.q, m.q_members, strict=True):
-        m.model.add_hint(lit, bool(on[mem].any()))
-    return True
+        hinted[m.sd == i] = True
+        count += 1
+    if count == 0:
+        return 0
+    for k in np.flatnonzero(hinted).tolist():
+        m.model.add_hint(m.xv[k], bool(on[k]))
+    if count == len(sp.drops):
+        for lit, mem in zip(m.q, m.q_members, strict=True):
+            m.model.add_hint(lit, bool(on[mem].any()))
+    return count
 
 
 def _extract(m: _Model, solver: cp_model.CpSolver) -> dict[int, list[Cell]]:
@@ -510,11 +536,19 @@ def _extract(m: _Model, solver: cp_model.CpSolver) -> dict[int, list[Cell]]:
     sp = m.space
     first = m.xv[0].index
     vals = np.asarray(solver.response_proto.solution, dtype=np.int64)[first : first + len(m.xv)]
-    on = np.flatnonzero(vals)
     out: dict[int, list[Cell]] = {}
+    ar = np.arange(len(sp.drops))
+    sink_idx = m.idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]
     for i, d in enumerate(sp.drops):
-        sel = on[m.sd[on] == i]
-        cells = list(zip(m.sx[sel].tolist(), m.sy[sel].tolist(), strict=True))
+        # Back from the sink at the last cycle, staying as long as the sink is occupied (the
+        # earliest arrival), then through any occupied predecessor (stall first).
+        k = int(sink_idx[i, sp.horizon])
+        chain = [k]
+        for _ in range(sp.horizon):
+            k = next(p for p in m.preds[k].tolist() if p >= 0 and vals[p])
+            chain.append(k)
+        chain.reverse()
+        cells = list(zip(m.sx[chain].tolist(), m.sy[chain].tolist(), strict=True))
         sink = tuple(sp.sinks[i].tolist())
         out[d] = cells[: cells.index(sink) + 1]
     return out
@@ -923,7 +957,12 @@ def repair_result(
     view: TimeExpandedView | None = None,
     workers: int = 1,
 ) -> RepairResult:
-    """Re-route the droplets ``free`` around the fixed others, exactly (see :func:`repair`)."""
+    """Re-route the droplets ``free`` around the fixed others, exactly (see :func:`repair`).
+
+    ``"latest"``: feasibility models with the freed droplets' deadline one below the best
+    found, until one is infeasible (the latest arrival is then proven) or the budget ends;
+    then, at that latest arrival, the sum of arrivals minimised (hinted with the best).
+    """
     if objective not in ("latest", "sum"):
         raise ValueError(f"objective must be 'latest' or 'sum', not {objective!r}")
     if view is None:
@@ -945,34 +984,71 @@ def repair_result(
     for i, d in enumerate(freed_l):
         masks = res.allowed_masks(d)
         allowed[i] = masks[np.minimum(np.arange(last + 1), masks.shape[0] - 1)]
-    space = _space(view, freed_l, last, deadline=horizon, allowed=allowed)
-    cost = BUILD_COST * space.size
-    if cost > clock.left:
-        return RepairResult(None, "unknown", None, 0.0, space.size, "out of budget (model)")
-    m = _build(space, objective=objective)
-    clock.charge(cost)
-    if m.empty:
-        return RepairResult(None, "infeasible", None, clock.spent, space.size, m.empty)
+
     current = {d: routes[d] for d in freed_l}
-    hinted = _hint(m, current)
-    st, solver = _run(m, clock, workers, seed, SOLVER_PARAMETERS)
-    reason = f"{st} ({solver.deterministic_time:.3f} det s, {space.size} x-vars)"
-    if not hinted:
-        reason += "; the current routes are not legal here (not hinted)"
+    cur_latest = max(len(r) - 1 for r in current.values())
+    best = current if cur_latest <= horizon else None
+    log: list[str] = []
+    states = 0
+
+    def attempt(deadline: int, obj: str | None, hint: dict | None):
+        """One model: ``(status, routes or None)``; charges the clock."""
+        nonlocal states
+        space = _space(view, freed_l, last, deadline=deadline, allowed=allowed)
+        states = max(states, space.size)
+        cost = BUILD_COST * space.size
+        if cost > clock.left or clock.out():
+            clock.charge(clock.left)
+            log.append(f"T<={deadline}: {_out_of(clock)} (model)")
+            return "unknown", None
+        m = _build(space, objective=obj)
+        clock.charge(cost)
+        if m.empty:
+            log.append(f"T<={deadline}: no path")
+            return "infeasible", None
+        if hint is not None:
+            _hint(m, hint)
+        st, solver = _run(m, clock, workers, seed, SOLVER_PARAMETERS)
+        log.append(
+            f"T<={deadline}{' ' + obj if obj else ''}: {st} "
+            f"({solver.deterministic_time:.3f} det s, {space.size} x-vars)"
+        )
+        if st in ("optimal", "feasible"):
+            return st, _extract(m, solver)
+        return st, None
+
     bound = None
-    if st == "optimal" or st == "feasible":
-        new = _extract(m, solver)
-        if st == "optimal":
-            bound = max(len(r) - 1 for r in new.values())
-        worse = _repair_key(new, freed_l, objective) > _repair_key(routes, freed_l, objective)
-        if hinted and worse:
-            new = current  # never worse than what came in
-        out = dict(routes)
-        out.update(new)
-        return RepairResult(out, st, bound, clock.spent, space.size, reason)
-    if clock.wall_fired:
-        reason += f"; {_out_of(clock)}"
-    return RepairResult(None, st, None, clock.spent, space.size, reason)
+    status = "unknown"
+    if objective == "latest":
+        target = min(horizon, cur_latest - 1) if best is not None else horizon
+        while True:
+            st, got = attempt(target, None, best)
+            if got is not None:
+                best = got
+                target = max(len(r) - 1 for r in got.values()) - 1
+                continue
+            if st == "infeasible":
+                bound = target + 1
+            break
+        if best is None:
+            status = "infeasible" if bound is not None else "unknown"
+            return RepairResult(None, status, bound, clock.spent, states, "; ".join(log))
+    latest = max(len(r) - 1 for r in best.values()) if best is not None else horizon
+    st, got = attempt(latest, "sum", best)
+    if got is not None and (
+        best is None or _repair_key(got, freed_l, "sum") <= _repair_key(best, freed_l, "sum")
+    ):
+        best = got
+    if best is None:
+        status = st if st in ("infeasible", "unknown") else "unknown"
+        return RepairResult(None, status, bound, clock.spent, states, "; ".join(log))
+    proven_latest = objective == "sum" or bound is not None and bound >= latest
+    status = "optimal" if st == "optimal" and proven_latest else "feasible"
+    if _repair_key(best, freed_l, objective) > _repair_key(routes, freed_l, objective):
+        best = current  # never worse than what came in (CP-SAT's answer should not be)
+    out = dict(routes)
+    out.update(best)
+    return RepairResult(out, status, bound, clock.spent, states, "; ".join(log))
 
 
 def repair(
