@@ -172,13 +172,15 @@ def main() -> None:
           "cells vs A* | CPU s | work / 1e6 | iterations |")
     print("|---|---|---|---|---|---|---|---|---|")
     astar = AStarRouter()
-    t = time.process_time()
+    cpu = 0.0
     for view, held, d, start, t0, goal, deadline, _ in states:
         res = Reservations(view)
         for j, (r, park) in held.items():
             res.reserve(j, r, park)
+        t = time.process_time()
         astar(view, res, d, start, t0, goal, deadline)
-    print(f"| A* (same calls) | | | | | | {time.process_time() - t:.2f} | "
+        cpu += time.process_time() - t
+    print(f"| A* (same calls) | | | | | | {cpu:.2f} | "
           f"{astar.work / 1e6:.2f} | |")
     for params in configs:
         r = evaluate(states, params)

@@ -43,7 +43,7 @@ step of the greedy ant alone 9, and one per 500 table cells built (masks, sweeps
 heuristic and pheromone tables). Fitted by least squares to the per-call CPU time of the
 calls the prioritised scheduler makes on protein_1 and suite1/test_24_24_1 (16, 4 and 64
 ants; greedy_stop on and off) on the project VM (2-core AMD EPYC); ``work / 1e6`` is then
-0.8-1.2x the calls' CPU seconds on protein_1, in-vitro_1, test_12_12_2 and test_24_24_1
+0.8-1.25x the calls' CPU seconds on protein_1, in-vitro_1, test_12_12_2 and test_24_24_1
 (``benchmarks/ants_droplets.py --calibrate``).
 
 >>> from dmfb.model import Net, Problem, Subproblem

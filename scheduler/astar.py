@@ -30,7 +30,7 @@ machine): per call 70, per expansion 1, per pushed state 1, and one per 400 mask
 built (the time slices of the open states, the static BFS, the merge heuristic's scans).
 Fitted by least squares to the per-call CPU time of the calls the prioritised scheduler makes
 on protein_1, in-vitro_1, suite1/test_12_12_2 and suite1/test_24_24_1 on the project VM
-(2-core AMD EPYC); ``work / 1e6`` is then 0.8-1.1x the calls' CPU seconds there
+(2-core AMD EPYC); ``work / 1e6`` is then 0.7-1.4x the calls' CPU seconds there
 (``benchmarks/ants_droplets.py --calibrate``).
 
 >>> from dmfb.model import Net, Problem, Subproblem
