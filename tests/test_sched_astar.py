@@ -59,38 +59,52 @@ def _free(view, d, cell, t, others):
     return True
 
 
-def _bfs_arrival(view, d, others, deadline):
-    """The earliest arrival of droplet d among ``others`` (parked after their ends), or None."""
-    drop = view.droplets[d]
-    settle = max((len(r) for r in others.values()), default=0) + 2
-    src, dst = drop.source, drop.sink
+def _moves(view, d, cell):
+    x, y = cell
+    for nxt in ((x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+        if view.in_array(nxt) and view.passable(d, nxt, cell):
+            yield nxt
 
-    def parks(t):
-        return all(_free(view, d, dst, u, others) for u in range(t, max(t, settle) + 1))
 
-    if view.blocked[src] or not _free(view, d, src, 0, others):
+def _bfs_earliest(view, d, free, done, deadline):
+    """The earliest cycle at which a walk of droplet ``d`` from its source at 0 over states
+    ``free(cell, t)`` is ``done(cell, t)``, or None; it may enter its sink only there."""
+    src, sink = view.droplets[d].source, view.droplets[d].sink
+    if not view.passable(d, src, src) or not free(src, 0):
         return None
-    if src == dst:
-        return 0 if parks(0) else None
+    if done(src, 0):
+        return 0
+    if src == sink:
+        return None  # a droplet on its sink stays there
     seen = {(src, 0)}
     queue = deque([(src, 0)])
     while queue:
         cell, t = queue.popleft()
         if t >= deadline:
             continue
-        for dx, dy in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
-            nxt = (cell[0] + dx, cell[1] + dy)
-            if not view.in_array(nxt) or view.blocked[nxt] or (nxt, t + 1) in seen:
+        for nxt in _moves(view, d, cell):
+            if (nxt, t + 1) in seen or not free(nxt, t + 1):
                 continue
-            if not _free(view, d, nxt, t + 1, others):
-                continue
-            if nxt == dst:
-                if parks(t + 1):
-                    return t + 1
+            if done(nxt, t + 1):
+                return t + 1
+            if nxt == sink:
                 continue  # may not pass over its own sink
             seen.add((nxt, t + 1))
             queue.append((nxt, t + 1))
     return None
+
+
+def _bfs_arrival(view, d, others, deadline):
+    """The earliest arrival of droplet d among ``others`` (parked after their ends), or None."""
+    settle = max((len(r) for r in others.values()), default=0) + 2
+    dst = view.droplets[d].sink
+
+    def parks(cell, t):
+        return cell == dst and all(
+            _free(view, d, dst, u, others) for u in range(t, max(t, settle) + 1)
+        )
+
+    return _bfs_earliest(view, d, lambda c, t: _free(view, d, c, t, others), parks, deadline)
 
 
 # -- strategies --------------------------------------------------------------------------------
@@ -269,13 +283,6 @@ def _legal(view, res, d, route, t0=0):
         assert view.passable(d, b, a) and res.allowed(d, b, t + 1)
 
 
-def _moves(view, d, cell):
-    x, y = cell
-    for nxt in ((x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-        if view.in_array(nxt) and view.passable(d, nxt, cell):
-            yield nxt
-
-
 @st.composite
 def merges(draw):
     """A tiny chip, a 3-pin net (droplet 0 on a random walk, droplet 1 to route) and maybe
@@ -321,22 +328,7 @@ def test_follow_goal_matches_bfs(case):
     def merged(cell, t):
         return cell == mate[min(t, len(mate) - 1)]
 
-    want = None
-    if res.allowed(1, src, 0):
-        seen, queue = {(src, 0)}, deque([(src, 0)])
-        while queue:
-            cell, t = queue.popleft()
-            if merged(cell, t):
-                want = t
-                break
-            if cell == sink or t >= deadline:
-                continue  # the sink only as the merge
-            for nxt in _moves(view, 1, cell):
-                if (nxt, t + 1) not in seen and res.allowed(1, nxt, t + 1):
-                    if nxt == sink and not merged(nxt, t + 1):
-                        continue
-                    seen.add((nxt, t + 1))
-                    queue.append((nxt, t + 1))
+    want = _bfs_earliest(view, 1, lambda c, t: res.allowed(1, c, t), merged, deadline)
     route = astar(view, res, 1, src, 0, goal, deadline)
     if want is None:
         assert route is None
