@@ -722,7 +722,9 @@ def run_campaign(
             from dmfb.io import atomic_write_text
 
             safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{row['problem']}__{row['label']}")
-            atomic_write_text(sol_dir / f"{safe}__s{row['seed']}.json", text)
+            name = f"{safe}__s{row['seed']}.json"
+            atomic_write_text(sol_dir / name, text)
+            row["solution"] = os.fspath(sol_dir / name)
         row["finished"] = round(time.time(), 3)
         if fh is not None:
             fh.write(json.dumps(row, allow_nan=False) + "\n")

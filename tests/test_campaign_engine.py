@@ -1,0 +1,123 @@
+"""The campaign engine: rows checked against the validator, resume, status rows, local cluster."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dmfb.cli import main
+from dmfb.io import load_problem, load_solution
+from dmfb.metrics import benchmark_metrics
+from dmfb.validate import validate
+from scheduler import campaign as cp
+
+PROBLEM = "examples/entropy_fig1"
+FAST = {"improve": False}
+
+
+def _tasks(seeds=(0, 1)):
+    return cp.routing_tasks([PROBLEM], [("astar", FAST), ("iaca", FAST)], list(seeds),
+                            time_limit=0.5)
+
+
+def _same(row):
+    """What two runs of a task must agree on."""
+    return {k: v for k, v in cp.comparable(row).items() if k != "solution"}
+
+
+@pytest.fixture(scope="module")
+def sequential(tmp_path_factory):
+    """The campaign run one task after another, with its solutions written out."""
+    d = tmp_path_factory.mktemp("seq")
+    result = cp.run_campaign(_tasks(), d / "rows.jsonl", workers=0, solutions=d / "sol",
+                             csv_path=d / "rows.csv", progress=False)
+    return d, result
+
+
+def test_rows_agree_with_the_validator_and_the_solution_files(sequential):
+    d, result = sequential
+    problem = load_problem(PROBLEM)
+    files = sorted((d / "sol").glob("*.json"))
+    assert len(result.rows) == len(files) == 4
+    for row in result.rows:
+        assert row["status"] == "ok", row["reason"]
+        sol = load_solution(row["solution"])
+        assert validate(problem, sol) == []  # checked again here, independently of the worker
+        m = benchmark_metrics(sol, problem)
+        assert row["latest_arrival_max"] == m.latest_arrival_max
+        assert row["latest_arrival_sum"] == m.latest_arrival_sum
+        assert row["cells"] == m.used_cells_distinct
+        assert row["routes_sha256"] == cp._routes_sha(sol)
+        assert row["cpu_s"] > 0 and row["wall_s"] >= 0 and row["peak_rss_mb"] > 1
+    header = (d / "rows.csv").read_text().splitlines()[0].split(",")
+    for key in ("problem", "solver", "seed", "status", "latest_arrival", "lower_bound", "gap",
+                "wall_s", "routes_sha256"):
+        assert key in header
+
+
+def test_resume_reruns_only_the_missing_and_torn_rows(sequential, tmp_path):
+    d, first = sequential
+    lines = (d / "rows.jsonl").read_text().splitlines()
+    out = tmp_path / "rows.jsonl"
+    # a kill while writing row 3: two whole rows and a torn one
+    out.write_text("\n".join(lines[:2]) + "\n" + lines[2][: len(lines[2]) // 2])
+    result = cp.run_campaign(_tasks(), out, workers=0, progress=False)
+    assert (result.ran, result.skipped) == (2, 2)
+    rows = [json.loads(x) for x in out.read_text().splitlines()]
+    assert sorted(r["task"] for r in rows) == sorted(t.id for t in _tasks())
+    assert [_same(r) for r in result.rows] == [_same(r) for r in first.rows]
+    again = cp.run_campaign(_tasks(), out, workers=0, progress=False)
+    assert again.ran == 0 and len(out.read_text().splitlines()) == 4
+
+
+def test_failures_are_rows_with_their_status(tmp_path):
+    [bad] = cp.routing_tasks([PROBLEM], [("astar", {"no_such_parameter": 1})], [0])
+    [slow] = cp.routing_tasks([PROBLEM], [("iaca", {})], [0], time_limit=30)
+    rows = {}
+    result = cp.run_campaign([bad], tmp_path / "a.jsonl", workers=0, progress=False)
+    rows["error"] = result.rows[0]
+    rows["timeout"] = cp.run_task(slow, cap_s=0.05)
+    rows["memory"] = cp.run_task(slow, memory_mb=40)
+    for status, row in rows.items():
+        assert row["status"] == status, row
+        assert row["reason"]
+    assert "no_such_parameter" in rows["error"]["reason"]
+
+
+def test_local_cluster_interrupted_then_resumed_gives_the_same_rows(sequential, tmp_path):
+    _, first = sequential
+    out = tmp_path / "rows.jsonl"
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        raise KeyboardInterrupt  # as Ctrl-C would, after the first finished row
+
+    with pytest.raises(KeyboardInterrupt):
+        cp.run_campaign(_tasks(), out, workers=2, on_row=interrupt, progress=False)
+    kept = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [r["task"] for r in kept] == [seen[0]["task"]]
+    result = cp.run_campaign(_tasks(), out, workers=2, progress=False)
+    assert result.workers == 2 and result.skipped == 1 and result.ran == 3
+    rows = [json.loads(x) for x in out.read_text().splitlines()]
+    assert sorted(r["task"] for r in rows) == sorted(t.id for t in _tasks())
+    assert all(r["worker"].startswith("tcp://") for r in rows[1:])  # ran on dask workers
+    assert [_same(r) for r in result.rows] == [_same(r) for r in first.rows]
+
+
+def test_plan_sweep_runs_through_the_same_engine():
+    tasks = cp.plan_tasks(["g20_classic_weilei001"], [("iaca", {"n_ants": 5, "n_iterations": 3})],
+                          [0, 1])
+    result = cp.run_campaign(tasks, None, workers=0, progress=False)
+    for row in result.rows:
+        assert row["kind"] == "plan" and row["status"] == "ok"
+        assert row["score"] >= row["optimum"] - 1e-9 and row["gap"] >= -1e-9
+
+
+def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
+    assert main(["batch", "no_such_problem_x", "-o", str(tmp_path / "r.jsonl")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_problem_x" in err[0]
+    assert main(["batch", PROBLEM, "--seeds", "a", "-o", str(tmp_path / "r.jsonl")]) == 2
+    assert not (tmp_path / "r.jsonl").exists()
