@@ -53,9 +53,21 @@ def version() -> str:
         return "unknown"
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line, like every other error.
+
+    ``dmfb show: error: argument --dpi: must be between 10 and 600, got 0 (see dmfb show
+    --help)``, exit 2; subcommand parsers inherit the class.
+    """
+
+    def error(self, message: str):
+        """Print one line naming the parser's command and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="dmfb",
         description="Droplet routing on digital microfluidic biochips; ant-colony path planning.",
     )
@@ -72,23 +84,70 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _on_sigterm(signum, frame) -> None:
-    raise Terminated()
+GRACE_S = 3.0
+"""Seconds an interrupted command has to unwind before it is ended anyway (see below)."""
+
+_state: dict = {"command": "dmfb", "watchdog": None}
+
+
+def _on_signal(signum, frame) -> None:
+    """Raise the interrupt, and arm a last resort in case a library swallows it.
+
+    An exception raised inside a destructor or a C callback is printed as "Exception
+    ignored" and dropped, and some native code does not return for long; so the first
+    signal also starts a timer: if the command has not unwound after :data:`GRACE_S`
+    seconds, the open atomic writes' temp files are removed, the line is printed and the
+    process exits with 130 / 143 at once.
+    """
+    from dmfb.io import PENDING_INTERRUPT
+
+    if _state["watchdog"] is None:
+        code = 143 if signum == signal.SIGTERM else 130
+        PENDING_INTERRUPT[:] = [code]
+        timer = threading.Timer(GRACE_S, _force_exit, args=(code,))
+        timer.daemon = True
+        timer.start()
+        _state["watchdog"] = timer
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _force_exit(code: int) -> None:
+    from dmfb.io import remove_temp_files
+
+    remove_temp_files()
+    try:
+        os.write(2, f"{_state['command']}: interrupted\n".encode())
+    finally:
+        os._exit(code)
+
+
+def _disarm() -> int | None:
+    """Stop the last-resort timer; the pending interrupt's exit status, if any."""
+    from dmfb.io import PENDING_INTERRUPT
+
+    timer = _state["watchdog"]
+    if timer is not None:
+        timer.cancel()
+        _state["watchdog"] = None
+    code = PENDING_INTERRUPT[0] if PENDING_INTERRUPT else None
+    PENDING_INTERRUPT.clear()
+    return code
 
 
 @contextmanager
 def interruptible() -> Iterator[None]:
     """While inside: SIGTERM raises :class:`Terminated`, Ctrl-C raises ``KeyboardInterrupt``.
 
-    Python's own SIGINT handler is put back for the duration (a library may have replaced
-    it); the previous handlers are restored on exit. Outside the main thread (where signal
-    handlers cannot be set) this does nothing.
+    Both handlers are ours for the duration (a library may have replaced Python's SIGINT
+    handler), with the last-resort timer of :func:`_on_signal`; the previous handlers are
+    restored on exit. Outside the main thread (where signal handlers cannot be set) this
+    does nothing.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old_term = signal.signal(signal.SIGTERM, _on_sigterm)
-    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    old_term = signal.signal(signal.SIGTERM, _on_signal)
+    old_int = signal.signal(signal.SIGINT, _on_signal)
     try:
         yield
     finally:
@@ -112,6 +171,13 @@ def _ignoring_signals() -> Iterator[None]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (see the table in the module docstring)."""
+    try:
+        return _main(argv)
+    finally:
+        _disarm()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     command = "dmfb"
     try:
         with interruptible():
@@ -121,13 +187,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             except SystemExit as exc:  # --help, --version, usage errors (argparse: exit 2)
                 return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
             command = f"dmfb {args.command}"
+            _state["command"] = command
 
             def one_line(message, category, filename, lineno, file=None, line=None) -> None:
                 print(f"{command}: warning: {message}", file=sys.stderr)
 
             with warnings.catch_warnings():
                 warnings.showwarning = one_line
-                return int(args.func(args) or 0)
+                status = int(args.func(args) or 0)
+            swallowed = _disarm()
+            if swallowed is not None:  # a library ate the KeyboardInterrupt: still interrupted
+                print(f"{command}: interrupted", file=sys.stderr)
+                return swallowed
+            return status
     except InputError as exc:
         print(f"{command}: error: {exc}", file=sys.stderr)
         return 2
@@ -136,6 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt as exc:
         with _ignoring_signals():
+            _disarm()
             print(f"{command}: interrupted", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:

@@ -37,7 +37,7 @@ from importlib.resources import files
 from importlib.resources.abc import Traversable
 from pathlib import Path
 
-from dmfb.errors import InputError
+from dmfb.errors import InputError, Terminated
 from dmfb.formats import read_problem_text, write_problem_text
 from dmfb.formats.jsonfmt import read_solution_json, write_solution_json
 from dmfb.model import Problem, Solution
@@ -222,11 +222,16 @@ def atomic_output(path: str | os.PathLike, *, suffix: str | None = None) -> Iter
         try:
             fd, tmp = tempfile.mkstemp(dir=None if special else folder,
                                        prefix=f".{Path(name).stem}.", suffix=tail)
+            _LIVE_TEMPS.add(tmp)
             os.close(fd)
         except OSError as exc:
             raise InputError(f"cannot write in {os.path.dirname(given) or '.'}: {_why(exc)}",
                              file=given) from None
         yield tmp
+        if PENDING_INTERRUPT:
+            # A signal arrived but its exception was swallowed (a destructor, a C callback):
+            # an interrupted command must not leave its output, complete-looking or not.
+            raise Terminated() if PENDING_INTERRUPT[0] == 143 else KeyboardInterrupt()
         try:
             if special:
                 with open(tmp, "rb") as src, open(real, "wb") as dst:
@@ -240,6 +245,7 @@ def atomic_output(path: str | os.PathLike, *, suffix: str | None = None) -> Iter
                 os.chmod(tmp, stat.S_IMODE(st.st_mode) if st is not None
                          else 0o666 & ~_umask())
                 os.replace(tmp, real)
+                _LIVE_TEMPS.discard(tmp)
                 tmp = None
         except OSError as exc:
             raise InputError(f"cannot write: {_why(exc)}", file=given) from None
@@ -249,6 +255,28 @@ def atomic_output(path: str | os.PathLike, *, suffix: str | None = None) -> Iter
                 os.unlink(tmp)
             except OSError:
                 pass
+            _LIVE_TEMPS.discard(tmp)
+
+
+PENDING_INTERRUPT: list[int] = []
+"""Set by :mod:`dmfb.cli`'s signal handler (``[130]`` or ``[143]``): no output is committed."""
+
+_LIVE_TEMPS: set[str] = set()
+"""Temp files of :func:`atomic_output` blocks still open (for :func:`remove_temp_files`)."""
+
+
+def remove_temp_files() -> None:
+    """Delete the temp files of every open :func:`atomic_output` block.
+
+    For a last-resort exit (``os._exit`` after an interrupt that a library swallowed), where
+    no ``finally`` block will run.
+    """
+    for tmp in list(_LIVE_TEMPS):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        _LIVE_TEMPS.discard(tmp)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -281,6 +309,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_output_path",
+    "remove_temp_files",
     "bundled_names",
     "bundled_resource",
     "load_problem",

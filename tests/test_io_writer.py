@@ -108,10 +108,20 @@ _CHILD = textwrap.dedent("""
     from dmfb.io import atomic_output
 
     def slow(args):
+        mode = sys.argv[2]
         with atomic_output(sys.argv[1]) as tmp:
             open(tmp, "w").write("half")
             print("ready", flush=True)
-            time.sleep(30)
+            if mode == "plain":
+                time.sleep(30)
+            for _ in range(300):  # a library that swallows the interrupt and goes on
+                try:
+                    time.sleep(0.1)
+                    if mode == "swallow":
+                        break
+                except KeyboardInterrupt:
+                    if mode == "swallow":
+                        break
         return 0
 
     def register(sub):
@@ -124,16 +134,20 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_signal_ends_a_command_cleanly(tmp_path, sig, code):
+@pytest.mark.parametrize(("sig", "code", "mode"), [
+    (signal.SIGTERM, 143, "plain"), (signal.SIGINT, 130, "plain"),
+    (signal.SIGINT, 130, "swallow"),  # the command ends normally: still 130, no file
+    (signal.SIGTERM, 143, "hang"),  # it never ends: the last-resort timer ends it
+])
+def test_signal_ends_a_command_cleanly(tmp_path, sig, code, mode):
     target = tmp_path / "out.txt"
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(target)],
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(target), mode],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "ready"
     start = time.monotonic()
     child.send_signal(sig)
     _, err = child.communicate(timeout=20)
-    assert time.monotonic() - start < 5
+    assert time.monotonic() - start < 6
     assert child.returncode == code
     assert err.strip() == "dmfb slow: interrupted"
     assert os.listdir(tmp_path) == []
