@@ -107,6 +107,16 @@ def _bfs_arrival(view, d, others, deadline):
     return _bfs_earliest(view, d, lambda c, t: _free(view, d, c, t, others), parks, deadline)
 
 
+def _reserved(problem, walks):
+    """The subproblem, its view and reservations holding ``walks`` (parked after)."""
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    res = Reservations(view)
+    for j, r in walks.items():
+        res.reserve(j, r)
+    return sub, view, res
+
+
 # -- strategies --------------------------------------------------------------------------------
 
 
@@ -175,11 +185,7 @@ def test_empty_chip_takes_manhattan_distance(w, h, data):
 @given(chips_with_routes())
 def test_astar_matches_bfs_and_the_validator(case):
     problem, walks = case
-    sub = problem.subproblems[0]
-    view = TimeExpandedView(problem, sub)
-    res = Reservations(view)
-    for j, r in walks.items():
-        res.reserve(j, r)
+    sub, view, res = _reserved(problem, walks)
     deadline = problem.timing_constraint
     route = AStarRouter()(view, res, 0, sub.nets[0].sources[0], 0, Goal(sub.nets[0].sink), deadline)
     expect = _bfs_arrival(view, 0, walks, deadline)
@@ -202,11 +208,7 @@ def test_astar_matches_bfs_and_the_validator(case):
 @given(chips_with_routes(max_side=6))
 def test_reservations_agree_with_the_rules(case):
     problem, walks = case
-    sub = problem.subproblems[0]
-    view = TimeExpandedView(problem, sub)
-    res = Reservations(view)
-    for j, r in walks.items():
-        res.reserve(j, r)
+    sub, view, res = _reserved(problem, walks)
     masks = res.allowed_masks(0)
     for t in range(res.cycles + 2):
         for x in range(view.width):
@@ -316,11 +318,7 @@ def merges(draw):
 def test_follow_goal_matches_bfs(case):
     """The merge A* finds the earliest state on the mate's route, as a BFS from the rules."""
     problem, walks = case
-    sub = problem.subproblems[0]
-    view = TimeExpandedView(problem, sub)
-    res = Reservations(view)
-    for j, r in walks.items():
-        res.reserve(j, r)
+    sub, view, res = _reserved(problem, walks)
     mate, sink, deadline = walks[0], sub.nets[0].sink, 14
     src = sub.nets[0].sources[1]
     goal = Goal(sink, follow=tuple(mate))
