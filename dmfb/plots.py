@@ -505,15 +505,19 @@ def save_animation(
         )
     latest = ss.latest_arrival
     conflicts = _conflicts(problem, solution, sub_index)
-    ax = _new_axes(problem)
+    from dmfb.progress import progress
+
+    ax = _new_axes(problem, extra_width=_legend_width(len(sub.droplets())))
     fig = ax.figure
     frames = [*range(latest + 1), *([latest] * hold)]
     writer = PillowWriter(fps=fps)
-    with atomic_output(path, suffix=".gif") as tmp, writer.saving(fig, tmp, dpi):
+    with (atomic_output(path, suffix=".gif") as tmp, writer.saving(fig, tmp, dpi),
+          progress(len(frames), "animating") as bar):
         for t in frames:
             ax.clear()
             draw_frame(problem, solution, sub_index, t, ax, conflicts=conflicts)
             writer.grab_frame()
             if fig.get_layout_engine() is not None:
                 fig.set_layout_engine("none")  # the first frame's layout serves every frame
+            bar.advance(note=f"cycle {t}")
     return len(frames)

@@ -51,6 +51,10 @@ def summarize(problem: Problem) -> dict:
     }
 
 
+def _cycles(value: int | None) -> str:
+    return "none" if value is None else f"{value} cycles"
+
+
 def format_text(info: dict, per_subproblem: bool = False) -> str:
     """The human-readable ``dmfb info`` report."""
     lines = [
@@ -61,7 +65,7 @@ def format_text(info: dict, per_subproblem: bool = False) -> str:
         "per subproblem)",
         f"  droplets             {info['droplets']} ({info['waiting_droplets']} waiting in place)",
         f"  blockages            {info['blockages']}",
-        f"  timing constraint    {info['timing_constraint']}",
+        f"  timing constraint    {_cycles(info['timing_constraint'])}",
     ]
     if per_subproblem:
         lines.append("")
