@@ -128,6 +128,23 @@ class AntStats:
     """Cells of the per-call tables built (masks, sweeps, time-to-go maps)."""
 
 
+def _check_params(p: dict) -> None:
+    """Raise ``ValueError`` naming the first bad constructor parameter in ``p``."""
+    for name in ("n_ants", "n_iterations", "patience"):
+        v = p[name]
+        if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v or v < 1:
+            raise ValueError(f"{name} must be a positive integer, not {v!r}")
+    for name, allowed in (
+        ("turn_mode", TURN_MODES), ("direction", DIRECTION_MODES), ("pheromone", PHEROMONE_MODES)
+    ):
+        if p[name] not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}, not {p[name]!r}")
+    if not 0.0 < float(p["tau_ratio"]) < 1.0:
+        raise ValueError(f"tau_ratio (tau_min / tau_max) must lie in (0, 1), not {p['tau_ratio']}")
+    if not 0.0 < float(p["rho"]) <= 1.0:
+        raise ValueError(f"rho must lie in (0, 1], not {p['rho']}")
+
+
 class AntRouter:
     """IACA on the time-expanded graph of one droplet; implements ``DropletRouter``.
 
@@ -194,21 +211,7 @@ class AntRouter:
         patience: int = 3,
         seed: int | None = 0,
     ):
-        for pname, value in (("n_ants", n_ants), ("n_iterations", n_iterations),
-                             ("patience", patience)):
-            if isinstance(value, bool) or int(value) != value or value < 1:
-                raise ValueError(f"{pname} must be a positive integer, not {value!r}")
-        for pname, value, allowed in (
-            ("turn_mode", turn_mode, TURN_MODES),
-            ("direction", direction, DIRECTION_MODES),
-            ("pheromone", pheromone, PHEROMONE_MODES),
-        ):
-            if value not in allowed:
-                raise ValueError(f"{pname} must be one of {allowed}, not {value!r}")
-        if not 0.0 < float(tau_ratio) < 1.0:
-            raise ValueError(f"tau_ratio (tau_min / tau_max) must lie in (0, 1), not {tau_ratio}")
-        if not 0.0 < float(rho) <= 1.0:
-            raise ValueError(f"rho must lie in (0, 1], not {rho}")
+        _check_params(locals())
         self.n_ants = int(n_ants)
         self.n_iterations = int(n_iterations)
         self.alpha = float(alpha)
@@ -357,7 +360,6 @@ class AntRouter:
         return np.random.Generator(np.random.PCG64(key & 0x7FFF_FFFF_FFFF_FFFF))
 
     def _route(self, view, res, d, start, t0, goal, deadline) -> list[Cell] | None:
-        w, h = view.width, view.height
         if goal.reached(res, d, start, t0):
             return [start]
         # The view's horizon caps the search (the suites' nominal bounds of 500-2000 cycles
@@ -365,6 +367,28 @@ class AntRouter:
         cap = min(int(deadline), max(view.horizon, t0 + 1))
         if cap <= t0:
             return None
+        col = self._window(view, res, d, start, t0, goal, cap)
+        if col is None:
+            return None
+        known = _known_cells(view, res)
+        if self.reuse != 1.0 and col.W is not None:
+            # Steps onto cells already used cost no new cell: their eta is scaled by reuse.
+            cand = np.clip(np.arange(col.n_cells)[:, None] + col.off, 0, col.n_cells - 1)
+            bonus = np.where(known[cand], self.reuse**self.beta, 1.0)
+            bonus[:, 0] = 1.0
+            col.W = col.W * bonus
+        best, greedy_key = self._iterate(col, known, self._rng(view, res, d, start, t0))
+        if best is None:
+            return None
+        if greedy_key is not None and best[0] == greedy_key:
+            self.stats.greedy_best += 1
+        elif greedy_key is None or best[0][0] < greedy_key[0]:
+            self.stats.improved += 1
+        return [col.cell(i) for i in best[1]]
+
+    def _window(self, view, res, d, start, t0, goal, cap) -> _Colony | None:
+        """The colony's tables on the window ``t0..T*``, ``T*`` the earliest arrival (module
+        doc), or None if no walk reaches the goal by ``cap``."""
         smask = view.start_block(d)
         free = ~view.blocked
         H = self._time_to_go(view, free if smask is None else free | smask, goal, t0, cap)
@@ -382,54 +406,36 @@ class AntRouter:
             # the window shrinks to it, so the lookahead keeps every ant on states of
             # earliest-arrival routes and the colony chooses among those.
             first = col.earliest()
-            if first == -1:
-                self.stats.infeasible += 1
-                return None
-            if first is not None:
-                bound = lb = t0 + first
-                break
-            if bound >= cap:
+            if first is not None and first >= 0:
+                col.bound = t0 + first
+                return col
+            if first == -1 or bound >= cap:
                 self.stats.infeasible += 1
                 return None
             bound = min(cap, t0 + 2 * (bound - t0))
 
-        # Cells that do not count against used cells: reserved droplets' cells, pins.
-        known = np.zeros((w + 2, h + 2), dtype=bool)
-        for r in res.routes.values():
-            xy = np.asarray(r, dtype=np.int64).reshape(-1, 2) + 1
-            known[xy[:, 0], xy[:, 1]] = True
-        for dr in view.droplets:
-            known[dr.source[0] + 1, dr.source[1] + 1] = True
-            known[dr.sink[0] + 1, dr.sink[1] + 1] = True
-        known = known.reshape(-1)
-        if self.reuse != 1.0 and col.W is not None:
-            # Steps onto cells already used cost no new cell: their eta is scaled by reuse.
-            cand = np.clip(np.arange(col.n_cells)[:, None] + col.off, 0, col.n_cells - 1)
-            bonus = np.where(known[cand], self.reuse**self.beta, 1.0)
-            bonus[:, 0] = 1.0
-            col.W = col.W * bonus
-
-        rng = self._rng(view, res, d, start, t0)
+    def _iterate(self, col: _Colony, known: np.ndarray, rng) -> tuple:
+        """The colony's iterations on ``col``'s window: ``(best, greedy_key)``, ``best`` the
+        ``(key, flat path)`` of the least (arrival, new cells, turns), or None."""
+        t0, lb = col.t0, col.bound
+        bound = lb
         tau = None  # uniform until the first deposit
         tau_max = self.Q / (self.rho * path_score(max(lb - t0, 1), 0, self.x, self.y))
-        best = None  # (key, flat path)
-        greedy_key = None
+        best = greedy_key = None
         stale = 0
-        iters = 0
         for it in range(self.n_iterations):
-            iters += 1
+            self.stats.iterations += 1
             greedy = self.greedy_ant and it == 0
-            if greedy and self.greedy_stop and best is None:
+            if greedy and self.greedy_stop:
                 # The greedy ant walks alone first (a scalar walk, far cheaper than a
-                # lock-step colony step); if it reaches the lower bound the call ends.
+                # lock-step colony step); it reaches the window's end, and the call ends.
                 walked = col.walk_greedy(bound)
                 if walked is not None and t0 + walked[2].shape[0] <= lb:
                     _, paths, moves = walked
                     greedy_key = (t0 + moves.shape[0], int(_new_cells(paths, known)[0]),
                                   int(_turns(moves)[0]))
-                    best = (greedy_key, paths[:, 0].copy())
                     self.stats.lower_bound_hits += 1
-                    break
+                    return (greedy_key, paths[:, 0].copy()), greedy_key
             walked = col.walk(bound, tau, rng, greedy)
             improved = False
             if walked is not None:
@@ -437,8 +443,7 @@ class AntRouter:
                 arrival = t0 + moves.shape[0]
                 new_cells = _new_cells(paths, known)
                 turns = _turns(moves)
-                order = np.lexsort((turns, new_cells))
-                a = order[0]
+                a = np.lexsort((turns, new_cells))[0]
                 key = (arrival, int(new_cells[a]), int(turns[a]))
                 if greedy and ants[0] == 0:
                     greedy_key = (arrival, int(new_cells[0]), int(turns[0]))
@@ -456,14 +461,7 @@ class AntRouter:
             if stale >= self.patience:
                 break
             tau = self._deposit(tau, walked, turns if walked else None, col, t0, bound, tau_max)
-        self.stats.iterations += iters
-        if best is None:
-            return None
-        if greedy_key is not None and best[0] == greedy_key:
-            self.stats.greedy_best += 1
-        elif greedy_key is None or best[0][0] < greedy_key[0]:
-            self.stats.improved += 1
-        return [col.cell(i) for i in best[1]]
+        return best, greedy_key
 
     def _deposit(self, tau, walked, turns, col, t0, bound, tau_max):
         """Evaporate, add ``Q / (x L + y T)`` along each arrived ant's moves, clamp (MMAS)."""
@@ -497,6 +495,18 @@ def _new_cells(paths: np.ndarray, known: np.ndarray) -> np.ndarray:
     return (first & ~known[srt]).sum(axis=0)
 
 
+def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
+    """Flat padded mask of the cells that do not count as new: reserved routes' cells, pins."""
+    known = np.zeros((view.width + 2, view.height + 2), dtype=bool)
+    for r in res.routes.values():
+        xy = np.asarray(r, dtype=np.int64).reshape(-1, 2) + 1
+        known[xy[:, 0], xy[:, 1]] = True
+    for dr in view.droplets:
+        known[dr.source[0] + 1, dr.source[1] + 1] = True
+        known[dr.sink[0] + 1, dr.sink[1] + 1] = True
+    return known.reshape(-1)
+
+
 def _turns(moves: np.ndarray) -> np.ndarray:
     """Per ant (column): heading changes of its moves (0 stall, 1..4 steps); stalls keep it."""
     steps = np.arange(moves.shape[0])[:, None]
@@ -521,6 +531,8 @@ class _Colony:
         self.n_cells = (w + 2) * (h + 2)
         self.off = np.array([0, self.h2, -self.h2, 1, -1], dtype=np.int64)  # stall E W N S
         self.t0 = t0
+        self.bound = bound
+        """The window's last cycle; :meth:`AntRouter._window` cuts it to the earliest arrival."""
         self.start = self.flat(start)
         cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
         allowed = res.allowed_masks(d)[cycles]  # cached by the reservations, exemptions included
