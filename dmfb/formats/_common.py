@@ -178,27 +178,41 @@ def check_subproblem(width: int, height: int, blocks: Sequence[Rect], nets: Sequ
             if b.contains(net.sink):
                 raise InputError(f"{what}net {net.name}: sink {net.sink} lies inside block "
                                  f"{b.name or blocks.index(b)}", file=file, line=sink_line)
+    # Buckets by cell keep both pair checks linear in the number of nets (a file may hold
+    # hundreds of thousands); the pair reported is the one the plain double loop finds first.
+    kept: dict[Cell, list[int]] = {}
     for j, b_net in enumerate(nets):
-        for a_net in nets[:j]:
-            (ax, ay), (bx, by) = a_net.sink, b_net.sink
-            if a_net.to_waste or b_net.to_waste or abs(ax - bx) > 1 or abs(ay - by) > 1:
-                continue
+        if b_net.to_waste:
+            continue
+        near = [i for c in _around(b_net.sink) for i in kept.get(c, ())]
+        if near:
+            a_net = nets[min(near)]
             kind = "the same cell" if a_net.sink == b_net.sink else "adjacent"
             raise InputError(
                 f"{what}nets {a_net.name} and {b_net.name}: sinks {a_net.sink} and "
                 f"{b_net.sink} are {kind}; an arrived droplet stays on its sink, so the two "
                 "would break the static fluidic constraint (only nets to the waste "
                 "reservoir W may share a sink)", file=file, line=_at(where.sinks, j, where.header))
+        kept.setdefault(tuple(b_net.sink), []).append(j)
     if blocks:
         _check_reachable(width, height, blocks, nets, where, file, what)
-    for a in range(len(droplets)):
-        for b in range(a + 1, len(droplets)):
-            (ni, ci, _), (nj, cj, line) = droplets[a], droplets[b]
-            if ni != nj and abs(ci[0] - cj[0]) <= 1 and abs(ci[1] - cj[1]) <= 1:
-                raise InputError(
-                    f"{what}nets {nets[ni].name} and {nets[nj].name}: sources {ci} and {cj} "
-                    "violate the static fluidic constraint at t = 0 (need |dx| >= 2 or |dy| >= 2)",
-                    file=file, line=line)
+    at: dict[Cell, list[int]] = {}
+    for k, (_, cell, _) in enumerate(droplets):
+        at.setdefault(tuple(cell), []).append(k)
+    for a, (ni, ci, _) in enumerate(droplets):
+        later = [b for c in _around(ci) for b in at.get(c, ()) if b > a and droplets[b][0] != ni]
+        if later:
+            nj, cj, line = droplets[min(later)]
+            raise InputError(
+                f"{what}nets {nets[ni].name} and {nets[nj].name}: sources {ci} and {cj} "
+                "violate the static fluidic constraint at t = 0 (need |dx| >= 2 or |dy| >= 2)",
+                file=file, line=line)
+
+
+def _around(cell: Cell) -> list[Cell]:
+    """The 3x3 box around ``cell``, itself included."""
+    x, y = cell
+    return [(x + dx, y + dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
 
 
 def _check_reachable(width: int, height: int, blocks: Sequence[Rect], nets: Sequence[Net],
