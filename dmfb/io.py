@@ -81,11 +81,23 @@ def bundled_resource(name: str) -> Traversable | None:
     return table.get(key)
 
 
+MAX_INPUT_BYTES = 64 * 1024 * 1024
+"""The largest input file read (the biggest bundled benchmark is under 100 kB)."""
+
+
 def read_text(path: str | os.PathLike) -> str:
-    """The UTF-8 text of ``path``, or :class:`InputError` naming it."""
+    """The UTF-8 text of ``path`` (a BOM is dropped), or :class:`InputError` naming it.
+
+    At most :data:`MAX_INPUT_BYTES` are read, so ``/dev/zero`` or a runaway pipe is refused
+    instead of filling the memory.
+    """
     try:
-        with open(path, encoding="utf-8") as fh:
-            return fh.read()
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_INPUT_BYTES + 1)
+        if len(data) > MAX_INPUT_BYTES:
+            raise InputError(f"file too large: more than {MAX_INPUT_BYTES:,} bytes",
+                             file=os.fspath(path))
+        return data.decode("utf-8-sig").replace("\r\n", "\n").replace("\r", "\n")
     except FileNotFoundError:
         raise InputError("no such file", file=os.fspath(path)) from None
     except IsADirectoryError:

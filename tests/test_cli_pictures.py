@@ -114,3 +114,17 @@ def test_picture_options_are_bounded(tmp_path, capsys):
     assert "is a directory" in err and "no such directory" in err
     assert "Traceback" not in err
     assert sorted(f.name for f in tmp_path.iterdir()) == ["sol.json", "toy.json"]
+
+
+def test_animation_length_is_bounded(tmp_path, capsys, monkeypatch):
+    import dmfb.commands.animate as animate
+
+    monkeypatch.setattr(animate, "MAX_FRAMES", 5)
+    p, s = tmp_path / "toy.json", tmp_path / "sol.json"
+    save_problem(problem(), p, "json")
+    save_solution(good(), s)
+    assert main(["animate", str(p), str(s), "-k", "1", "-o", str(tmp_path / "a.gif")]) == 2
+    assert capsys.readouterr().err.endswith(
+        "subproblem 1 lasts 5 cycles: an animation of one frame per cycle is limited to 5 "
+        "frames\n")
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["sol.json", "toy.json"]

@@ -115,3 +115,15 @@ def test_warning_names_file_and_line(tmp_path):
         load_problem(f)
     assert [str(w.message) for w in caught if w.category is FormatWarning] == [
         f"{f}:4: net 0: source (0, 0) lies inside block 0; the droplet must leave it"]
+
+
+def test_input_size_is_bounded_and_bom_crlf_accepted(tmp_path, monkeypatch):
+    import dmfb.io
+
+    monkeypatch.setattr(dmfb.io, "MAX_INPUT_BYTES", 1000)
+    with pytest.raises(InputError, match="/dev/zero: file too large: more than 1,000 bytes"):
+        load_problem("/dev/zero")
+    crlf = tmp_path / "w.in"
+    crlf.write_bytes(b"\xef\xbb\xbfgrid 6 5 50\r\nnets 1\r\nnet 0 0 0 0 5 4 9\r\n")
+    p = load_problem(crlf)
+    assert (p.width, p.height, p.subproblems[0].nets[0].sink) == (6, 5, (5, 4))

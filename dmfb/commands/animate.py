@@ -19,6 +19,8 @@ import math
 from dmfb.commands.show import dpi_type
 
 FPS_RANGE = (0.1, 50.0)
+MAX_FRAMES = 2000
+"""The longest animation drawn (one frame per cycle, about 0.05 s each: under 2 minutes)."""
 
 
 def fps_type(text: str) -> float:
@@ -54,6 +56,11 @@ def run(args: argparse.Namespace) -> int:
 
     plots.subproblem(problem, k)
     warn_illegal(check_solution_for(problem, solution, file=args.solution, subproblems=[k]))
+    routed = next((s for s in solution.subproblems if s.index == k and s.routed), None)
+    if routed is not None and routed.latest_arrival + 1 > MAX_FRAMES:
+        raise InputError(f"subproblem {k} lasts {routed.latest_arrival} cycles: an animation "
+                         f"of one frame per cycle is limited to {MAX_FRAMES} frames",
+                         file=args.solution)
     frames = plots.save_animation(problem, solution, k, args.output, fps=args.fps, dpi=args.dpi)
     print(f"wrote {args.output} ({frames} frames)")
     return 0
