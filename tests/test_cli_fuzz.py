@@ -184,6 +184,61 @@ def test_corrupted_files(bad, command):
         check(argv, workdir, {broken.name})
 
 
+MAP = _FIXED / "map.txt"
+MAP.write_text("0 0 0 0\n0 1 1 0\n0 0 0 0\n")
+ROUTE_PARAMS = st.sampled_from([
+    "ants=2", "ants=-5", "ants=2.5", "improve=maybe", "improve=false", "seed=3",
+    "time_limit=1", "nonsense=1", "iterations=0", "iterations=2", "=", "x", "ants=nan",
+])
+ROUTE_VALUES = {
+    "--router": st.sampled_from(["iaca", "astar", "cpsat", "foo", ""]),
+    "-k": st.sampled_from(["1", "2", "0", "-3", "x"]),
+    "--seed": st.sampled_from(["0", "7", "-1", "x", "99999999999999999999"]),
+    "--time-limit": st.sampled_from(["2", "0", "-1", "nan", "inf", "1e400", "x"]),
+    "-p": ROUTE_PARAMS,
+}
+PLAN_VALUES = {
+    "--ants": st.sampled_from(["2", "0", "-1", "x"]),
+    "--iterations": st.sampled_from(["2", "0", "-5", "2.5"]),
+    "--seed": st.sampled_from(["0", "-1", "x"]),
+    "--start": st.sampled_from(["0,0", "1,1", "9,9", "x", "-1,0"]),
+    # not "0,0" (the default start): start == goal is a known bug of the planner, replayed by
+    # benchmarks/bad_inputs.py until it is fixed
+    "--goal": st.sampled_from(["2,3", "1,2", "1,0", "5,5"]),
+    "--algorithm": st.sampled_from(["iaca", "as", "acs", "astar", "exact", "all", "foo"]),
+}
+
+
+@st.composite
+def route_or_plan(draw, workdir: Path) -> list[str]:
+    if draw(st.booleans()):
+        argv = ["route", draw(st.sampled_from([str(SUITE), str(PROBLEM), str(SOLUTION)]))]
+        values, flags = ROUTE_VALUES, ["--json", "--no-improve", "-o"]
+        outputs = ["s.json", "s.txt", "sub/s.json", ""]
+    else:
+        argv = ["plan", draw(st.sampled_from([str(MAP), str(SUITE), "no-such-map"]))]
+        values, flags = PLAN_VALUES, ["--json", "--path", "--plot"]
+        outputs = ["m.png", "m.txt", "sub/m.png"]
+        argv += ["--ants", "2", "--iterations", "2"]  # keep each run short
+    for _ in range(draw(st.integers(0, 4))):
+        flag = draw(st.sampled_from(sorted(values) + flags))
+        argv.append(flag)
+        if flag in values:
+            argv.append(draw(values[flag]))
+        elif flag in ("-o", "--plot"):
+            argv.append(str(workdir / draw(st.sampled_from(outputs))))
+    return argv
+
+
+@settings(max_examples=max(EXAMPLES // 3, 10), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_route_and_plan_argument_lists(data):
+    with tempfile.TemporaryDirectory() as tmp:
+        workdir = Path(tmp)
+        check(data.draw(route_or_plan(workdir)), workdir, set())
+
+
 def test_the_fixture_files_are_good():
     """The uncorrupted files pass, so the fuzz tests do exercise the success paths too."""
     with tempfile.TemporaryDirectory() as tmp:
