@@ -251,9 +251,11 @@ def run_case(case: Case, folder: Path) -> dict:
     problems = []
     if proc.returncode not in case.expect:
         problems.append(f"exit {proc.returncode}, expected {'/'.join(map(str, case.expect))}")
-    traceback = "Traceback" in err or "internal error" in err
+    traceback = "Traceback" in err
     if traceback:
         problems.append("traceback")
+    if "internal error" in err:
+        problems.append("internal error (a bug)")
     if left:
         problems.append(f"left {', '.join(left)}")
     said = err if proc.returncode != 0 else out + err
