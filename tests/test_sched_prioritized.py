@@ -157,7 +157,7 @@ def test_route_api_dispatch_and_determinism():
     seen = []
     sol = route(p, router="astar", seed=3, progress=lambda done, total, s: seen.append(done))
     assert sol.routed and sol.router == "astar" and sol.seed == 3 and seen == [1, 2]
-    assert all(s.cpu_time >= 0 and s.status == "feasible" for s in sol.subproblems)
+    assert all(s.cpu_time >= 0 and s.status in ("feasible", "optimal") for s in sol.subproblems)
     assert _illegal(p, sol) == []
     again = route(p, router="astar", seed=3)
     assert [d.route for d in again.subproblems[0].droplets] == [

@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
                 f"CPU {r['cpu_time']:.2f} s"
             )
         else:
-            print(f"subproblem {r['index']}: FAILED{within}: {r['reason']}")
+            print(f"subproblem {r['index']}: FAILED: {r['reason']}{within}")
     for v in violations:
         print(f"violation: {v}")
     latest = summary["latest_arrival_max"]

@@ -1,0 +1,70 @@
+"""The improvement stage: never worse than the prioritised start, valid, bound-carrying."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dmfb.model import Net, Problem, Solution, Subproblem
+from dmfb.validate import validate
+from scheduler.astar import AStarRouter
+from scheduler.cpsat import CPSATSolver
+from scheduler.lns import LNSSolver, _objective
+from scheduler.prioritized import PrioritizedScheduler
+from scheduler.view import TimeExpandedView
+
+
+def _random_problem(seed: int, n: int = 7, nets: int = 5) -> Problem:
+    rng = np.random.default_rng(seed)
+    cells = [(int(x), int(y)) for x in range(n) for y in range(n)]
+    order = rng.permutation(len(cells))
+    picked: list[tuple[int, int]] = []
+    for k in order:
+        c = cells[k]
+        if all(max(abs(c[0] - o[0]), abs(c[1] - o[1])) >= 2 for o in picked):
+            picked.append(c)
+        if len(picked) == 2 * nets:
+            break
+    ns = tuple(Net(f"n{i}", (picked[2 * i],), picked[2 * i + 1])
+               for i in range(len(picked) // 2))
+    return Problem(f"rand{seed}", n, n, (Subproblem(1, (), ns),), 40)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 10_000))
+def test_lns_is_valid_never_worse_and_above_the_exact_optimum(seed):
+    p = _random_problem(seed)
+    sub = p.subproblems[0]
+    # The stage starts from the scheduler run on initial_share (0.6) of its budget.
+    first = PrioritizedScheduler(AStarRouter(), time_limit=0.6).solve(p, sub)
+    lns = LNSSolver(PrioritizedScheduler(AStarRouter(), time_limit=0.5), time_limit=1.0,
+                    exact_share=0.0).solve(p, sub)
+    exact = CPSATSolver(time_limit=5.0).solve(p, sub)
+    # CP-SAT proves the optimum on these small chips; a routing exists iff it says so.
+    assert exact.status in ("optimal", "infeasible")
+    if exact.status == "infeasible":
+        assert not lns.routed
+        return
+    assert lns.routed, lns.reason
+    assert [v for v in validate(p, Solution(p.name, [lns])) if v.rule in ("static", "dynamic")
+            ] == []
+    assert exact.latest_arrival <= lns.latest_arrival
+    assert lns.bound is not None and lns.bound <= exact.latest_arrival
+    if first.routed:
+        view = TimeExpandedView(p, sub)
+        key = _objective(view, {d: r.route for d, r in enumerate(lns.droplets)}, view.horizon)
+        old = _objective(view, {d: r.route for d, r in enumerate(first.droplets)}, view.horizon)
+        assert key <= old
+
+
+def test_exact_stage_proves_a_dense_chip():
+    from dmfb.io import load_problem
+
+    p = load_problem("suite1/test_12_12_2")
+    sub = p.subproblems[0]
+    sol = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=6.0).solve(p, sub)
+    ref = CPSATSolver(time_limit=20.0).solve(p, sub)
+    assert ref.status == "optimal"
+    assert sol.routed and sol.latest_arrival == ref.latest_arrival == sol.bound
+    assert sol.status == "optimal"
