@@ -21,8 +21,6 @@ from __future__ import annotations
 import argparse
 import ast
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -32,7 +30,11 @@ from dmfb.metrics import subproblem_metrics
 from dmfb.model import Solution, SubproblemSolution
 from dmfb.validate import ILLEGAL_RULES, validate
 from scheduler import route
-from scheduler.cpsat import lower_bound, solve_subproblem
+from scheduler.bounds import lower_bound
+from scheduler.cpsat import solve_subproblem
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import cpsat_optima, machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
@@ -41,22 +43,17 @@ GROUPS = {
     "suite1": [n for n in bundled_names() if n.startswith("suite1/")],
     "suite2": [n for n in bundled_names() if n.startswith("suite2/")],
 }
-ROUTERS = ("iaca", "astar")
-
-
-def machine() -> str:
-    """One line naming the machine the figures were measured on."""
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (
-        f"{platform.node()} {platform.machine()} {platform.processor() or ''} "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}, load {load:.2f}"
-    )
+ROUTERS = ("iaca", "astar", "iaca, no improve")
+"""Rows: the default (IACA router, improved by LNS), A* router with LNS, and the IACA
+prioritised scheduler alone (``--no-improve``), which shows what the LNS stage adds."""
 
 
 def run_router(problem, router: str, seed: int, params: dict | None = None) -> dict:
-    """Route with ``router``; validate; per-subproblem figures (T None where not routed)."""
+    """Route with ``router`` (``"NAME"`` or ``"NAME, no improve"``); validate; per-subproblem
+    figures (T None where not routed)."""
+    name, _, rest = router.partition(",")
     wall = time.perf_counter()
-    sol = route(problem, router=router, seed=seed, **(params or {}))
+    sol = route(problem, router=name, seed=seed, improve=not rest, **(params or {}))
     wall = time.perf_counter() - wall
     violations = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
     subs = []
@@ -71,6 +68,8 @@ def run_router(problem, router: str, seed: int, params: dict | None = None) -> d
                 "cellset": sorted(m.cells),
                 "pinset": _visited(ss),
                 "cpu": ss.cpu_time,
+                "work": ss.work,
+                "bound": ss.bound,
                 "reason": ss.reason,
             }
         )
@@ -229,8 +228,8 @@ def suite_summary(group: str, raw: dict, peers: dict) -> list[dict]:
     names = [n for n in raw if n.startswith(group + "/")]
     rows = []
     for router in (*ROUTERS, "cpsat"):
-        routed = valid = peer_ok = peer_n = opt_ok = opt_n = lb_ok = lb_n = 0
-        t_sum, cpu = 0, []
+        routed = valid = peer_ok = peer_n = opt_ok = opt_n = lb_ok = lb_n = opt_eq = 0
+        t_sum, cpu, walls = 0, [], []
         for n in names:
             o = raw[n]["cpsat"][0]
             if router == "cpsat":
@@ -241,6 +240,8 @@ def suite_summary(group: str, raw: dict, peers: dict) -> list[dict]:
                     raw[n]["routers"][router]["violations"],
                 )
             cpu.append(s["cpu"])
+            if router != "cpsat":
+                walls.append(raw[n]["routers"][router].get("wall", 0.0))
             if not s["routed"]:
                 continue
             routed += 1
@@ -253,6 +254,7 @@ def suite_summary(group: str, raw: dict, peers: dict) -> list[dict]:
             if o["routed"] and o["bound"] is not None and o["bound"] >= o["T"]:
                 opt_n += 1
                 opt_ok += s["T"] <= 1.05 * o["T"]
+                opt_eq += s["T"] <= o["T"]
             else:
                 lb = max(o["lb"] or 0, o["bound"] or 0)
                 lb_n += 1
@@ -266,8 +268,10 @@ def suite_summary(group: str, raw: dict, peers: dict) -> list[dict]:
                 "sum T": t_sum,
                 "<= peer best": f"{peer_ok}/{peer_n}",
                 "<= opt +5%": f"{opt_ok}/{opt_n}",
+                "= opt": f"{opt_eq}/{opt_n}",
                 "<= LB +15% (no opt)": f"{lb_ok}/{lb_n}",
                 "max s per file": f"{max(cpu, default=0):.2f}",
+                "max wall s": f"{max(walls):.2f}" if walls else "-",
             }
         )
     return rows
@@ -281,8 +285,10 @@ SUMMARY_COLUMNS = (
     "sum T",
     "<= peer best",
     "<= opt +5%",
+    "= opt",
     "<= LB +15% (no opt)",
     "max s per file",
+    "max wall s",
 )
 
 COLUMNS = (
@@ -344,9 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         names += GROUPS.get(item, [item])
     iaca = {k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.iaca_params)}
     params = {"iaca": iaca}
-    cache = {}
-    if args.cpsat_results and Path(args.cpsat_results).exists():
-        cache = json.loads(Path(args.cpsat_results).read_text())["runs"]
+    cache = cpsat_optima(args.cpsat_results) if args.cpsat_results else {}
     where = f"CP-SAT from {args.cpsat_results}" if cache else f"CP-SAT limit {args.cpsat_limit}s"
     if iaca:
         where += f"; IACA {iaca}"
@@ -354,7 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     rows, raw = [], {}
     for name in names:
         problem = load_problem(name)
-        runs = {r: run_router(problem, r, args.seed, params.get(r)) for r in ROUTERS}
+        runs = {r: run_router(problem, r, args.seed, params.get(r.split(",")[0]))
+                for r in ROUTERS}
         if name in cache:
             opt = cached_cpsat(problem, cache[name])
         else:

@@ -1,0 +1,34 @@
+"""What every benchmark script shares: the machine record and the proven CP-SAT optima.
+
+>>> "cores" in machine()
+True
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+OPTIMA = HERE / "results" / "cpsat_optimum.json"
+
+
+def machine() -> str:
+    """One line naming the machine the figures were measured on, with its load now."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    cpu = platform.processor() or platform.machine()
+    return (
+        f"{platform.node()} {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
+
+
+def cpsat_optima(path: str | os.PathLike = OPTIMA) -> dict:
+    """The per-benchmark CP-SAT records written by ``benchmarks/cpsat_optimum.py`` ({} if
+    the file is missing)."""
+    p = Path(path)
+    if not p.exists():
+        return {}
+    return json.loads(p.read_text())["runs"]
