@@ -255,6 +255,10 @@ class Reservations:
     def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
         w, h = self.view.width, self.view.height
         self._version += 1
+        # Cached masks are stale now: drop them (each is cycles x cells bytes, and a big chip
+        # would otherwise hold one per droplet ever asked for).
+        self._masks.clear()
+        self._parks.clear()
         if len(route) == 1:
             # A droplet held at its source (the scheduler's waiting droplets): one slice.
             x, y = route[0]
