@@ -7,10 +7,10 @@ optimum, used cells, wall time, the router's work (``router.work / 1e6``, budget
 and, for the ants, how often a call failed (returned None) or stopped at the lower bound.
 ``--per-droplet`` also runs A* beside the ants on every per-droplet call (same state) and
 counts how often the ants' arrival is A*'s earliest one.
-``--suite`` times Suite I/II files (the issue's < 5 s per case target); ``--suite-table suite1
-suite2`` prints one row per case: IACA routed / latest T / CPU s, A* (unless ``--no-astar``),
-the peer's best and the CP-SAT optimum or bound. CP-SAT figures come from ``--optima``
-(``benchmarks/results/cpsat_optimum.json``, written by ``benchmarks/cpsat_optimum.py``).
+``--suite-table suite1 suite2`` (or case names) prints one row per case: IACA routed /
+latest T / CPU s, A* (unless ``--no-astar``), the peer's best and the CP-SAT optimum or
+bound. CP-SAT figures come from ``--optima`` (``benchmarks/results/cpsat_optimum.json``,
+written by ``benchmarks/cpsat_optimum.py``).
 
 Run: ``.venv/bin/python benchmarks/ants_assays.py [--bench protein_1 ...] [--per-droplet]
 [--param n_ants=32 greedy_stop=True]``
@@ -95,15 +95,18 @@ def cpsat_optima(names, path: str) -> dict:
 
 
 def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solution, float]:
-    """Route every subproblem of ``problem`` as ``scheduler.route`` does; (solution, wall s)."""
-    name = router.name
-    limit = DEFAULT_TIME_LIMIT[name] if limit is None else limit
+    """Route every subproblem of ``problem`` as ``scheduler.route`` does; (solution, wall s).
+    Each subproblem's ``cpu_time`` is set to the process CPU seconds it took."""
+    limit = DEFAULT_TIME_LIMIT[router.name] if limit is None else limit
     subs = []
     t = time.perf_counter()
     for sub in problem.subproblems:
         sched = PrioritizedScheduler(router, time_limit=limit, seed=seed)
-        subs.append(sched.solve(problem, sub, problem.deadline(sub)))
-    return Solution(problem.name, subs, router=name, seed=seed), time.perf_counter() - t
+        cpu = time.process_time()
+        out = sched.solve(problem, sub, problem.deadline(sub))
+        out.cpu_time = time.process_time() - cpu
+        subs.append(out)
+    return Solution(problem.name, subs, router=router.name, seed=seed), time.perf_counter() - t
 
 
 def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
@@ -154,8 +157,39 @@ def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
     print(f"\nIACA CPU {tot:.1f} s in all, worst case {worst:.2f} s")
 
 
+def assay_row(p, label: str, router, ants: AntRouter | None, seed: int, rows: dict,
+              limit: float | None) -> str:
+    """One markdown row of the assay table: ``router`` (``ants`` inside, if any) on ``p``."""
+    sol, wall = run(p, router, seed, limit)
+    bad = validate(p, sol)
+    routed = sum(s.routed for s in sol.subproblems)
+    eq = n_opt = sum_t = sum_opt = cells = 0
+    for s in sol.subproblems:
+        m = subproblem_metrics(s, p.subproblem(s.index))
+        cells += m.used_cells or 0
+        sum_t += m.latest_arrival or 0
+        row = rows.get(str(s.index))
+        if row and row[0] == "optimal":
+            n_opt += 1
+            sum_opt += row[1]
+            eq += int(s.routed and m.latest_arrival == row[1])
+    gap = f"{100 * (sum_t - sum_opt) / sum_opt:.1f}%" if sum_opt else "-"
+    st = ants.stats if ants else None
+    antcol = f"{st.calls} / {st.failures} / {st.lower_bound_hits}" if st else "-"
+    routed_s = f"{routed}/{len(sol.subproblems)}" + (" INVALID" if bad else "")
+    out = (f"| {p.name} | {label} | {seed if ants else '-'} | {routed_s} | {eq}/{n_opt} | "
+           f"{sum_t} | {sum_opt or '-'} | {gap} | {cells} | {wall:.2f} | "
+           f"{router.work / 1e6:.2f} | {antcol} |")
+    if isinstance(router, _Compare):
+        c = router
+        out += (f"\n|  | per-droplet vs A* | | calls {c.calls}: same arrival {c.same}, "
+                f"later {c.later} (+{c.extra} cycles), ants None where A* found "
+                f"{c.missed} | | | | | | | | |")
+    return out
+
+
 def main() -> None:
-    """Print the measured table (markdown)."""
+    """Print the measured tables (markdown)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bench", nargs="*", default=list(ASSAYS))
     ap.add_argument("--seeds", type=int, nargs="*", default=[0])
@@ -163,7 +197,6 @@ def main() -> None:
     ap.add_argument("--per-droplet", action="store_true")
     ap.add_argument("--modes", nargs="*", default=["edge", "edge-time"],
                     help="AntRouter pheromone modes to run")
-    ap.add_argument("--suite", nargs="*", default=[], help="suite files/names to time")
     ap.add_argument("--param", nargs="*", default=[],
                     help="AntRouter overrides k=v (Python literals, e.g. greedy_stop=True)")
     ap.add_argument("--no-astar", action="store_true", help="skip the A* rows")
@@ -193,58 +226,16 @@ def main() -> None:
     for name in args.bench:
         p = load_problem(name)
         rows = opt.get(name, {})
-        configs = [] if args.no_astar else [("astar", None)]
-        configs += [(f"iaca-{m}", m) for m in args.modes]
-        for label, mode in configs:
-            for seed in args.seeds if mode else [0]:
-                if mode is None:
-                    router = AStarRouter()
-                    ants = None
-                else:
-                    ants = AntRouter(**{"pheromone": mode, "seed": seed, **overrides})
-                    router = _Compare(ants) if args.per_droplet else ants
-                sol, wall = run(p, router, seed, args.time_limit)
-                bad = validate(p, sol)
-                routed = sum(s.routed for s in sol.subproblems)
-                eq = n_opt = 0
-                sum_t = sum_opt = cells = 0
-                for s in sol.subproblems:
-                    m = subproblem_metrics(s, p.subproblem(s.index))
-                    cells += m.used_cells or 0
-                    sum_t += m.latest_arrival or 0
-                    row = rows.get(str(s.index))
-                    if row and row[0] == "optimal":
-                        n_opt += 1
-                        sum_opt += row[1]
-                        eq += int(s.routed and m.latest_arrival == row[1])
-                gap = f"{100 * (sum_t - sum_opt) / sum_opt:.1f}%" if sum_opt else "-"
-                st = ants.stats if ants else None
-                antcol = f"{st.calls} / {st.failures} / {st.lower_bound_hits}" if st else "-"
-                routed_s = f"{routed}/{len(sol.subproblems)}" + (" INVALID" if bad else "")
-                print(f"| {name} | {label} | {seed if mode else '-'} | {routed_s} | "
-                      f"{eq}/{n_opt} | {sum_t} | {sum_opt or '-'} | {gap} | {cells} | "
-                      f"{wall:.2f} | {router.work / 1e6:.2f} | {antcol} |", flush=True)
-                if args.per_droplet and mode:
-                    c = router
-                    print(f"|  | per-droplet vs A* | | calls {c.calls}: same arrival {c.same}, "
-                          f"later {c.later} (+{c.extra} cycles), ants None where A* found "
-                          f"{c.missed} | | | | | | | | |")
+        if not args.no_astar:
+            print(assay_row(p, "astar", AStarRouter(), None, 0, rows, args.time_limit))
+        for mode in args.modes:
+            for seed in args.seeds:
+                ants = AntRouter(**{"pheromone": mode, "seed": seed, **overrides})
+                router = _Compare(ants) if args.per_droplet else ants
+                print(assay_row(p, f"iaca-{mode}", router, ants, seed, rows, args.time_limit),
+                      flush=True)
     if args.suite_table:
         suite_table(args.suite_table, args.time_limit, overrides, not args.no_astar, args.optima)
-    for spec in args.suite:
-        p = load_problem(spec)
-        rows = [] if args.no_astar else [("astar", None)]
-        for label, mode in rows + [(f"iaca-{m}", m) for m in args.modes]:
-            router = AStarRouter() if mode is None else AntRouter(
-                **{"pheromone": mode, **overrides}
-            )
-            sol, wall = run(p, router, 0, args.time_limit)
-            bad = validate(p, sol)
-            s = sol.subproblems[0]
-            print(f"| {spec} | {label} | 0 | {int(s.routed)}/1{' INVALID' if bad else ''} | | "
-                  f"{s.latest_arrival if s.routed else '-'} | | | "
-                  f"{subproblem_metrics(s, p.subproblems[0]).used_cells} | {wall:.2f} "
-                  f"(CPU {s.cpu_time:.2f}) | |", flush=True)
 
 
 if __name__ == "__main__":
