@@ -69,7 +69,7 @@ PAPER = dict(
 
 ROBUST = dict(
     PAPER, turn_mode="circular", direction="field", deposit="iteration_best", beta=8.0,
-    local_search=True, ls_ants=5, patience=50,
+    local_search=True, ls_ants=5, patience=30, tau_ratio=0.1,
 )
 """The best configuration of ``benchmarks/aco_robustness.py`` (see docs/aco.md)."""
 

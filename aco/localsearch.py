@@ -99,6 +99,7 @@ def straighten(
     n = env.n_cells
     diagonals = env.connectivity == 8
     path = list(path)
+    pos = np.full(n, -1, dtype=np.int64)  # index of each cell on the path, -1 off it
     for _ in range(max_passes):
         p = len(path)
         if p < 3:
@@ -121,18 +122,22 @@ def straighten(
         best_gain = np.zeros(ia.size)
         best_type = np.full(ia.size, -1)
         splits = _candidates(dr, dc, diagonals)
+        cu = cells[u]
+        jin = k_in >= 0
+        jout = k_out >= 0
         for t, (k1, n1, k2, n2) in enumerate(splits):
             has1, has2 = n1 > 0, n2 > 0
             ok = (n1 >= 0) & (has1 | has2)
-            ok &= ~has1 | (ray_flat[np.maximum(k1, 0) * n + cells[u]] >= n1)
-            corner = cells[u] + np.where(has1, n1 * step_of[k1], 0)
-            corner = np.clip(corner, 0, n - 1)
+            k1c = np.maximum(k1, 0)
+            ok &= ~has1 | (ray_flat[k1c * n + cu] >= n1)
+            # where leg 1 is too long the corner may lie off the map: look up cell 0 there
+            corner = np.where(ok, cu + np.where(has1, n1, 0) * step_of[k1c], 0)
             ok &= ~has2 | (ray_flat[np.maximum(k2, 0) * n + corner] >= n2)
             first = np.where(has1, k1, k2)
             last = np.where(has2, k2, k1)
-            turns = (has1 & has2) + ((k_in >= 0) & (k_in != first)) + (
-                (k_out >= 0) & (k_out != last)
-            )
+            # (bool arrays: + would be a logical or, hence the integer sum)
+            turns = np.add(has1 & has2, jin & (k_in != first), dtype=np.int64)
+            turns += jout & (k_out != last)
             length = np.where(has1, n1, 0) * _COSTS[k1] + np.where(has2, n2, 0) * _COSTS[k2]
             gain = np.where(ok, old - (x * length + y * turns), 0.0)
             better = gain > best_gain + 1e-9
@@ -142,51 +147,43 @@ def straighten(
         order = order[best_gain[order] > 1e-9]
         if order.size == 0:
             return path
-        # take the best replacements whose stretches do not overlap, all in one pass; if the
-        # result is not a simple path, fall back to the single best one that keeps it simple
-        taken: list[int] = []
-        for j in order.tolist():
-            uj, vj = int(u[j]), int(v[j])
-            # strictly apart: the turn at a shared vertex depends on both replacements
-            if all(vj < int(u[t]) or uj > int(v[t]) for t in taken):
-                taken.append(j)
-        new = _apply(path, sorted(taken, key=lambda t: int(u[t])), u, v, splits, best_type,
-                     step_of)
-        s_old = _score(path, w, x, y)
-        if len(set(new)) == len(new) and _score(new, w, x, y) < s_old - 1e-9:
-            path = new
-            continue
-        for j in order[:64].tolist():
-            new = _apply(path, [j], u, v, splits, best_type, step_of)
-            if len(set(new)) == len(new) and _score(new, w, x, y) < s_old - 1e-9:
-                path = new
-                break
-        else:
+        # take the best replacements whose stretches are strictly apart (the turn at a shared
+        # vertex depends on both) and whose new cells meet neither the kept path nor each
+        # other: then the gains add up and the result is a simple path
+        pos[cells] = np.arange(p)
+        taken: list[tuple[int, int, np.ndarray]] = []
+        claimed: set[int] = set()
+        occupied = bytearray(p)
+        for jj in order[:256].tolist():
+            uj, vj = int(u[jj]), int(v[jj])
+            if 1 in occupied[uj: vj + 1]:
+                continue
+            k1, n1, k2, n2 = (int(arr[jj]) for arr in splits[best_type[jj]])
+            n1, n2 = max(n1, 0), max(n2, 0)
+            corner = path[uj] + int(step_of[k1]) * n1
+            middle = np.concatenate([
+                path[uj] + step_of[k1] * np.arange(1, n1 + 1),
+                corner + step_of[k2] * np.arange(1, n2 + 1),
+            ])[:-1]  # the last is path[vj]
+            at = pos[middle]
+            if not ((at < 0) | ((at > uj) & (at < vj))).all():
+                continue
+            mid = middle.tolist()
+            if claimed.intersection(mid):
+                continue
+            claimed.update(mid)
+            occupied[uj: vj + 1] = b"\x01" * (vj + 1 - uj)
+            taken.append((uj, vj, middle))
+        pos[cells] = -1
+        if not taken:
             return path
+        taken.sort()
+        out: list[int] = []
+        at0 = 0
+        for uj, vj, middle in taken:
+            out += path[at0: uj + 1]
+            out += middle.tolist()
+            at0 = vj
+        out += path[at0:]
+        path = out
     return path
-
-
-def _score(path: list[int], w: int, x: float, y: float) -> float:
-    """S = x*L + y*T of a path of flat cells (the check that a pass really improved)."""
-    r, c = np.divmod(np.asarray(path, dtype=np.int64), w)
-    mv = _kof(np.diff(r), np.diff(c))
-    return float(x * _COSTS[mv].sum() + y * np.count_nonzero(mv[1:] != mv[:-1]))
-
-
-def _apply(path, picks, u, v, splits, best_type, step_of) -> list[int]:
-    """The path with the stretches ``u[j]..v[j]`` (``j`` in ``picks``, in path order) replaced."""
-    out: list[int] = []
-    pos = 0
-    for j in picks:
-        uj, vj = int(u[j]), int(v[j])
-        out += path[pos: uj + 1]
-        k1, n1, k2, n2 = (int(a[j]) for a in splits[best_type[j]])
-        cell = path[uj]
-        for k, m in ((k1, n1), (k2, n2)):
-            for _ in range(max(m, 0)):
-                cell += int(step_of[k])
-                out.append(cell)
-        out.pop()  # the stretch's last cell is path[vj], appended below
-        pos = vj
-    out += path[pos:]
-    return out

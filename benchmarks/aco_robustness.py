@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         "top-left, goal bottom-right, 8-connected, no corner cutting, x = y = 1. S gap = "
         "S / S* - 1 with S* the exact minimum of L + T; L gap = L / L* - 1 with L* the "
         "shortest length. 'turns (opt)': mean turns of the runs (of the min-S paths). "
-        "'iterations': mean iterations run (the robust preset stops after 50 without a "
+        "'iterations': mean iterations run (the robust preset stops after 30 without a "
         "better path). Times: wall seconds per run (process CPU seconds), on a shared "
         "machine; 'exact s': the exact min-S search per map.",
         "",

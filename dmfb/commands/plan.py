@@ -198,13 +198,13 @@ def register(subparsers) -> None:
                    help="all = AS, ACS and IACA on the same axes (default iaca)")
     p.add_argument("--preset", choices=("robust", "paper"), default="robust",
                    help="IACA's settings: robust (default; distance-field heuristic, local "
-                   "search, early stop) or paper (section 5 as printed); the options below "
-                   "override single values")
+                   "search, stop after 30 iterations without a better path) or paper "
+                   "(section 5 as printed); the options below override single values")
     p.add_argument("--ants", type=int, metavar="N", help="(default 50)")
     p.add_argument("--iterations", type=int, metavar="N", help="(default 200)")
     p.add_argument("--patience", type=int, metavar="N",
                    help="stop after N iterations without a better path; 0 = off (robust "
-                   "preset: 50; paper: off)")
+                   "preset: 30; paper: off)")
     p.add_argument("--max-steps", type=int, metavar="N",
                    help="step budget of an ant walk; 0 = unbounded (default 2*(rows+cols))")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
