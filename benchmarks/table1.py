@@ -13,12 +13,13 @@ cutting), and writes to ``benchmarks/results/``:
   curves of AS, ACS and IACA (seed 0), like the paper's Figures 4-6.
 
 Each baseline runs twice: with the paper's ``eta = 1/d_ij`` ("distance") and with the
-goal-distance heuristic of published codes ("goal"); the row names say which. IACA runs as the
-paper defines it (every arrived ant deposits, eq. (5)) and, as a second row, with only the
-iteration-best ant depositing (the MMAS habit; see ``aco.iaca``), and as a third row with,
-in addition, ants stopped once they can no longer beat the best so far (``prune=True``).
-A last IACA row is labelled "tuned": our improvement, not the paper's algorithm (the progress
-direction term, circular turn labels, iteration-best deposit; see ``aco.iaca``).
+goal-distance heuristic of published codes ("goal"); the row names say which. IACA runs with
+its two presets: ``paper`` (the algorithm as printed, every arrived ant deposits, eq. (5)) and
+``robust``, the default of ``dmfb plan``: our improvement, not the paper's algorithm (the
+obstacle-aware distance field in the direction term, circular turn labels, iteration-best
+deposit, the path-straightening local search, and an early stop after 30 iterations without a
+better path; see ``aco.iaca``). Its 'min iterations' counts from the first iteration, like the
+others', and its time includes the local search.
 
 Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
 """
@@ -68,19 +69,9 @@ def algorithms(n_iterations: int):
         ("AS (eta=1/d_jg)", "AS", AntSystem(heuristic="goal", **common)),
         ("ACS (eta=1/d_ij)", "ACS", AntColonySystem(heuristic="distance", **common)),
         ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
-        ("IACA (paper)", "IACA", IACA(**common)),
-        ("IACA (deposit=iteration_best)", "IACA", IACA(deposit="iteration_best", **common)),
-        (
-            "IACA (iteration_best, prune)",
-            "IACA",
-            IACA(deposit="iteration_best", prune=True, **common),
-        ),
-        # ours, not the paper's: a direction term that still discriminates far from the goal
-        (
-            "IACA (tuned: direction=progress, circular turns, iteration_best)",
-            "IACA",
-            IACA(direction="progress", turn_mode="circular", deposit="iteration_best", **common),
-        ),
+        ("IACA (preset paper)", "IACA", IACA.paper(n_iterations=n_iterations)),
+        # ours, not the paper's: the default preset (distance field, local search, patience)
+        ("IACA (preset robust)", "IACA", IACA.robust(n_iterations=n_iterations)),
     ]
 
 
@@ -168,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
                         "turns": r.turns,
                         "score": r.score if r.path else None,
                         "converged_iteration": r.converged_iteration,
+                        "iterations": r.iterations,
+                        "stop_reason": r.stop_reason,
                         "trapped_ants": r.trapped_ants,
                         "abandoned_ants": r.abandoned_ants,
                         "elapsed_s": r.elapsed_s,
@@ -183,8 +176,9 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 continue
             scores = [r.score for r in found]
-            ants = planner.n_ants * planner.n_iterations
-            abandoned = statistics.mean(r.abandoned_ants / ants for r in results)
+            abandoned = statistics.mean(
+                r.abandoned_ants / (planner.n_ants * r.iterations) for r in results
+            )
             rows.append(
                 f"| {size} | {row} | {best.length:.2f} | {statistics.mean(lengths):.2f} | "
                 f"{min(conv)} ({statistics.mean(conv):.0f}) | {best.turns} | "
@@ -193,8 +187,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"{statistics.mean(times):.2f} |"
             )
             print(rows[-1], flush=True)
-            if "1/d_ij" in row or row == "IACA (paper)":
+            if "1/d_ij" in row or row == "IACA (preset paper)":
                 figure_results[paper_row] = results[0]
+            elif row == "IACA (preset robust)":
+                figure_results["robust IACA"] = results[0]
         rows.append(
             f"| {size} | exact | {sp.length:.2f} | - | - | {ft.turns} | {ms.score:.2f} | "
             f"0 | 0 | - | {sum(t_exact.values()):.3f} |"
@@ -224,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
             "# Table 1, measured",
             "",
             f"Seeds {seeds[0]}-{seeds[-1]}, {args.iterations} iterations, 50 ants, alpha=1, "
-            "beta=6, rho=0.1, Q=10, x=y=1; 8-connected without corner cutting; start top-left, "
+            "beta=6, rho=0.1, Q=10, x=y=1 (the robust IACA preset: beta=8, tau_min/tau_max=0.1 "
+            "and its other settings, at most that many iterations: it stops after 30 without a "
+            "better path); 8-connected without corner cutting; start top-left, "
             "goal bottom-right. 'optimal L' is the best of the runs, 'turns of optimal' the "
             "turns of that path; 'min iterations' the least (mean) iteration at which a run "
             "first found its final best; the 'exact' row gives the shortest length L*, the "
