@@ -62,12 +62,29 @@ def droplet_colors(n: int) -> list[tuple[float, float, float, float]]:
     return [c for c, _ in droplet_styles(n)]
 
 
+MAX_LEGEND = 80
+"""Droplets beyond which the legend is left out (the pins keep their labels)."""
+MAX_LABELS = 400
+"""Droplets beyond which pins are not labelled (the picture would be all text)."""
+MAX_DROPLETS = 2000
+"""Droplets beyond which a subproblem is not drawn at all (refused up front)."""
+
+
 def subproblem(problem: Problem, index: int) -> Subproblem:
-    """Subproblem ``index`` of ``problem``, or :class:`InputError` naming the problem."""
+    """Subproblem ``index`` of ``problem``, or :class:`InputError` naming the problem.
+
+    Also refuses a subproblem with more than :data:`MAX_DROPLETS` droplets: no picture of it
+    could be read, and drawing it would take minutes.
+    """
     try:
-        return problem.subproblem(index)
+        sub = problem.subproblem(index)
     except KeyError as exc:
         raise InputError(exc.args[0], file=problem.source or problem.name) from None
+    n = sum(len(net.sources) for net in sub.nets)
+    if n > MAX_DROPLETS:
+        raise InputError(f"subproblem {index} has {n:,} droplets: too many to draw (at most "
+                         f"{MAX_DROPLETS:,})", file=problem.source or problem.name)
+    return sub
 
 
 def _routes(solution: Solution | None, index: int) -> SubproblemSolution | None:
@@ -82,9 +99,19 @@ def _routes(solution: Solution | None, index: int) -> SubproblemSolution | None:
     )
 
 
+def _side(problem: Problem) -> float:
+    """The array's longer side in inches."""
+    return min(max(6.0 * max(problem.width, problem.height) / 16, 4.5), 9.0)
+
+
+def _marker_size(problem: Problem) -> float:
+    """Pin marker size in points: 9, smaller once a cell is smaller than the marker."""
+    cell_pt = 72 * _side(problem) / max(problem.width, problem.height)
+    return min(9.0, 0.7 * cell_pt)
+
+
 def _new_axes(problem: Problem, extra_width: float = 0.0) -> Axes:
-    side = 6.0 * max(problem.width, problem.height) / 16
-    side = min(max(side, 4.5), 9.0)
+    side = _side(problem)
     scale = side / max(problem.width, problem.height)
     fig = Figure(
         figsize=(problem.width * scale + 0.8 + extra_width, problem.height * scale + 1.1),
@@ -137,7 +164,8 @@ def _draw_chip(ax: Axes, problem: Problem, sub: Subproblem) -> None:
 
 
 def _pin_font(n: int) -> float:
-    return 7.0 if n <= 12 else 6.5 if n <= 30 else 6.0
+    """The font size of net labels; 0 (no labels) past :data:`MAX_LABELS` droplets."""
+    return 7.0 if n <= 12 else 6.5 if n <= 30 else 6.0 if n <= MAX_LABELS else 0.0
 
 
 def _ink(color: object) -> object:
@@ -155,27 +183,32 @@ def _ink(color: object) -> object:
 def _tag(ax: Axes, cell: Cell, text: str, color: object, size: float, alpha: float,
          where: tuple[float, float]) -> None:
     """A net id in its colour next to a pin, on a white patch so that lines do not hide it."""
+    if size <= 0:
+        return
     ax.annotate(text, cell, xytext=where, textcoords="offset points", fontsize=size,
                 color=_ink(color), fontweight="bold", alpha=alpha, zorder=7, ha="left", va="center",
                 bbox={"facecolor": "white", "alpha": 0.75 * alpha, "lw": 0, "pad": 0.2})
 
 
-def _draw_pins(ax: Axes, sub: Subproblem, styles: Sequence, alpha: float = 1.0) -> None:
+def _draw_pins(ax: Axes, problem: Problem, sub: Subproblem, styles: Sequence,
+               alpha: float = 1.0) -> None:
     """Sources as circles, sinks as squares (``W`` on the waste reservoir), per net colour;
     each labelled with its net id (nets sharing a sink are listed together)."""
     size = _pin_font(len(styles))
+    ms = _marker_size(problem)
     k = 0
     sinks: dict[Cell, list[tuple[str, object]]] = {}
     for net in sub.nets:
         first = styles[k][0]
         for src in net.sources:
             color = styles[k][0]
-            ax.plot(*src, marker="o", ms=9, mfc="white", mec=color, mew=2.2, alpha=alpha,
+            ax.plot(*src, marker="o", ms=ms, mfc="white", mec=color, mew=ms / 4, alpha=alpha,
                     zorder=4)
             _tag(ax, src, net.name, color, size, alpha, (5, 5))
             k += 1
         ax.plot(
-            *net.sink, marker="s", ms=10, mfc=first, mec="black", mew=1.0, alpha=alpha, zorder=4
+            *net.sink, marker="s", ms=ms * 1.1, mfc=first, mec="black", mew=1.0, alpha=alpha,
+            zorder=4
         )
         sinks.setdefault(tuple(net.sink), []).append((net.name, first))
         if net.to_waste:
@@ -208,6 +241,10 @@ def _label(net: str, source: Cell, three_pin: bool) -> str:
 
 def _legend(ax, title: str, handles=None, n: int = 0) -> None:
     """The droplet legend, outside the array on the right (two columns past 24 entries)."""
+    if n > MAX_LEGEND:
+        ax.text(1.02, 1.0, f"{n} droplets: no legend past {MAX_LEGEND}", fontsize=7,
+                transform=ax.transAxes, va="top", ha="left", color="#404040")
+        return
     extra = {} if handles is None else {"handles": handles}
     ax.legend(
         loc="upper left",
@@ -223,7 +260,7 @@ def _legend(ax, title: str, handles=None, n: int = 0) -> None:
 
 
 def _legend_width(n: int) -> float:
-    return 2.4 if n <= 24 else 4.2
+    return 2.4 if n <= 24 or n > MAX_LEGEND else 4.2
 
 
 def _key(ax: Axes, text: str) -> None:
@@ -260,7 +297,7 @@ def draw_problem(
     styles = droplet_styles(max(len(drops), 1))
     marks = _auto_marks(len(drops)) if marks is None else marks
     _draw_chip(ax, problem, sub)
-    _draw_pins(ax, sub, styles)
+    _draw_pins(ax, problem, sub, styles)
     title = f"{problem.name} - subproblem {sub_index}: {len(sub.nets)} nets"
     deadline = problem.deadline(sub)
     if ss is not None and not ss.routed:
@@ -383,7 +420,7 @@ def draw_frame(
     styles = droplet_styles(max(len(drops), 1))
     size = _pin_font(len(drops))
     _draw_chip(ax, problem, sub)
-    _draw_pins(ax, sub, styles, alpha=0.35)
+    _draw_pins(ax, problem, sub, styles, alpha=0.35)
     order = {(d.net.name, tuple(d.source)): i for i, d in enumerate(drops)}
     bad = (conflicts or {}).get(t, set())
     routes = [r for r in (ss.droplets if ss else []) if r.route]

@@ -128,3 +128,16 @@ def test_bad_requests(tmp_path):
             p, Solution("small", [SubproblemSolution(1, False)]), 1, tmp_path / "x.gif"
         )
     assert not list(tmp_path.iterdir())
+
+
+def test_huge_subproblems_are_refused_and_big_ones_lose_only_the_legend(monkeypatch):
+    nets = tuple(Net(str(i), ((2 * (i % 10), 2 * (i // 10)),), (2 * (i % 10) + 1, 19))
+                 for i in range(30))
+    p = Problem("many", 20, 20, (Subproblem(1, (), nets),), timing_constraint=40)
+    monkeypatch.setattr(plots, "MAX_LEGEND", 20)
+    ax = plots.draw_problem(p, 1)
+    assert ax.get_legend() is None
+    assert any("30 droplets: no legend past 20" in t.get_text() for t in ax.texts)
+    monkeypatch.setattr(plots, "MAX_DROPLETS", 29)
+    with pytest.raises(InputError, match="subproblem 1 has 30 droplets: too many to draw"):
+        plots.draw_problem(p, 1)
