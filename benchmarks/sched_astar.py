@@ -8,7 +8,8 @@ repository root::
 
 Prints the seed, the time limit and the machine with the tables. The peer's figures (an
 evolutionary router, ``../shared/benchmarks/dmfb/peers.md``) stand beside ours; note that
-in its files a droplet leaves the chip at its sink, a looser rule than ours (it stays).
+in its files a droplet leaves the chip at its sink, a looser rule than ours (it stays); the
+figures are copied in ``benchmarks/data/peers.json``.
 """
 
 from __future__ import annotations
@@ -27,32 +28,19 @@ from dmfb.validate import ILLEGAL_RULES, validate
 from scheduler import route
 
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
-PEER_ASSAYS = {  # latest arrival max / mean per subproblem / distinct cells
-    "in-vitro_1": (18, 11.82, 176),
-    "in-vitro_2": (16, 10.0, 147),
-    "protein_1": (24, 15.30, 395),
-    "protein_2": (20, 9.51, 166),
-}
-PEER_SUITE = {  # best latest arrival of 30 runs / seconds per run
-    "test_12_12_1": (29, 63), "test_12_12_2": (30, 86), "test_12_12_3": (39, 97),
-    "test_12_12_4": (23, 80), "test_16_16_1": (28, 360), "test_16_16_2": (32, 389),
-    "test_16_16_3": (37, 368), "test_16_16_4": (28, 341), "test_16_16_5": (35, 563),
-    "test_16_16_6": (42, 444), "test_24_24_1": (51, 3738), "test_24_24_2": (42, 3501),
-    "test_24_24_3": (46, 3686), "test_24_24_4": (69, 3880), "test_24_24_5": (62, 4527),
-    "test_24_24_6": (56, 4609), "test_32_32_1": (75, 14501), "test_32_32_2": (92, 15861),
-    "test_32_32_3": (72, 16200), "test_32_32_4": (81, 13500), "test_32_32_5": (70, 11912),
-    "benchmark_1_minsik": (15, 14.3), "benchmark_2_minsik": (13, 12.1),
-    "benchmark_3_minsik": (21, 26.6), "benchmark_4_minsik": (28, 42.0),
-    "benchmark_5_minsik": (38, 100.7), "benchmark_6_minsik": (43, 96.2),
-    "benchmark_7_minsik": (35, 119.7), "benchmark_8_minsik": (35, 99.8),
-    "benchmark_9_minsik": (85, 415.5), "benchmark_10_minsik": (78, 7422),
-}  # fmt: skip
+HERE = Path(__file__).parent
+
+
+def peers() -> dict:
+    """The peer's figures per benchmark (``benchmarks/data/peers.json``): assays ``max_T``,
+    ``avg_T``, ``cells``; suites ``best_T`` of 30 runs and ``s_per_run``."""
+    return json.loads((HERE / "data" / "peers.json").read_text())["peers"]
 
 
 def cpsat_optima(name: str) -> dict[int, int]:
     """Proven CP-SAT optima of the latest arrival per subproblem, where
     ``benchmarks/results/cpsat_optimum.json`` (written by ``cpsat_optimum.py``) has them."""
-    path = Path(__file__).with_name("results") / "cpsat_optimum.json"
+    path = HERE / "results" / "cpsat_optimum.json"
     if not path.exists():
         return {}
     run = json.loads(path.read_text()).get("runs", {}).get(name)
@@ -71,28 +59,16 @@ def run_one(name: str, seed: int, time_limit: float | None):
     return benchmark_metrics(sol, problem), bad, wall, problem
 
 
-def main() -> None:
-    """Print the tables."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="the four assays only")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--time-limit", type=float, default=None, help="seconds per subproblem")
-    args = ap.parse_args()
-    warnings.simplefilter("ignore")
-    cpu = platform.processor() or platform.machine()
+def assay_table(seed: int, time_limit: float | None, peer: dict) -> None:
+    """The four assays: one row each."""
     print(
-        f"prioritised A* (scheduler.route router='astar'), seed {args.seed}, time limit "
-        f"{args.time_limit or 'default'} s per subproblem; {cpu}, {os.cpu_count()} CPUs, "
-        f"Python {platform.python_version()}\n"
-    )
-    print(
-        "| assay | routed within 20 | sum latest T | max latest T | distinct cells "
+        "| assay | routed within T | sum latest T | max latest T | distinct cells "
         "| sum cells | CPU s | valid | at CP-SAT optimum (sum of optima) "
         "| peer max T / mean T / cells |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in ASSAYS:
-        m, bad, _, problem = run_one(name, args.seed, args.time_limit)
+        m, bad, _, problem = run_one(name, seed, time_limit)
         within = sum(
             1
             for s in m.per_subproblem
@@ -100,7 +76,7 @@ def main() -> None:
             and s.latest_arrival is not None
             and s.latest_arrival <= (problem.timing_constraint or 10**9)
         )
-        pm = PEER_ASSAYS[name]
+        pm = peer[name]
         opt = cpsat_optima(name)
         ours = {x.index: x.latest_arrival for x in m.per_subproblem if x.routed}
         at_opt = (
@@ -112,32 +88,50 @@ def main() -> None:
             f"| {name} | {within}/{m.subproblems} | {m.latest_arrival_sum} | "
             f"{m.latest_arrival_max} | {m.used_cells_distinct} | {m.used_cells_sum} | "
             f"{m.cpu_time:.2f} | {'yes' if not bad else f'NO ({len(bad)})'} | {at_opt} | "
-            f"{pm[0]} / {pm[1]} / {pm[2]} |"
+            f"{pm['max_T']} / {pm['avg_T']} / {pm['cells']} |"
         )
-    if args.quick:
-        return
-    for suite in ("suite1/", "suite2/"):
+
+
+def suite_table(suite: str, seed: int, time_limit: float | None, peer: dict) -> None:
+    """One row per case of ``suite`` ("suite1" or "suite2")."""
+    print(f"\n| {suite} case | routed | latest T | cells | CPU s | valid | peer best T "
+          "| peer s/run |")
+    print("|---|---|---|---|---|---|---|---|")
+    total_cpu = worst = 0.0
+    for name in [n for n in bundled_names() if n.startswith(suite + "/")]:
+        m, bad, _, _ = run_one(name, seed, time_limit)
+        total_cpu += m.cpu_time
+        worst = max(worst, m.cpu_time)
+        pt = peer.get(name, {})
+        latest = m.latest_arrival_max if m.all_routed else "FAIL"
         print(
-            f"\n| {suite[:-1]} case | routed | latest T | cells | CPU s | valid | peer best T "
-            "| peer s/run |"
+            f"| {name.split('/', 1)[1]} | {'yes' if m.all_routed else 'no'} | {latest} | "
+            f"{m.used_cells_sum} | {m.cpu_time:.2f} | {'yes' if not bad else 'NO'} | "
+            f"{pt.get('best_T', '-')} | {pt.get('s_per_run', '-')} |"
         )
-        print("|---|---|---|---|---|---|---|---|")
-        total_cpu = 0.0
-        worst = 0.0
-        for name in [n for n in bundled_names() if n.startswith(suite)]:
-            m, bad, wall, _ = run_one(name, args.seed, args.time_limit)
-            total_cpu += m.cpu_time
-            worst = max(worst, m.cpu_time)
-            case = name.split("/", 1)[1]
-            peer = PEER_SUITE.get(case)
-            pt, ps = peer if peer else ("-", "-")
-            latest = m.latest_arrival_max if m.all_routed else "FAIL"
-            print(
-                f"| {case} | {'yes' if m.all_routed else 'no'} | {latest} | "
-                f"{m.used_cells_sum} | {m.cpu_time:.2f} | {'yes' if not bad else 'NO'} | "
-                f"{pt} | {ps} |"
-            )
-        print(f"\n{suite[:-1]}: CPU {total_cpu:.1f} s in all, worst case {worst:.2f} s")
+    print(f"\n{suite}: CPU {total_cpu:.1f} s in all, worst case {worst:.2f} s")
+
+
+def main() -> None:
+    """Print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the four assays only")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--time-limit", type=float, default=None, help="seconds per subproblem")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    cpu = platform.processor() or platform.machine()
+    print(
+        f"prioritised A* (scheduler.route router='astar'), seed {args.seed}, time limit "
+        f"{args.time_limit or 'default'} s per subproblem; {platform.node()} {cpu}, "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, "
+        f"Python {platform.python_version()}\n"
+    )
+    peer = peers()
+    assay_table(args.seed, args.time_limit, peer)
+    if not args.quick:
+        for suite in ("suite1", "suite2"):
+            suite_table(suite, args.seed, args.time_limit, peer)
 
 
 if __name__ == "__main__":
