@@ -22,9 +22,10 @@ import argparse
 import ast
 import json
 import os
-import platform
+import sys
 import time
 import warnings
+from pathlib import Path
 
 from dmfb.io import load_problem
 from dmfb.metrics import subproblem_metrics
@@ -34,6 +35,10 @@ from scheduler.ants import AntRouter
 from scheduler.api import DEFAULT_TIME_LIMIT
 from scheduler.astar import AStarRouter
 from scheduler.prioritized import PrioritizedScheduler
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import OPTIMA, machine  # noqa: E402
+from _common import cpsat_optima as cpsat_runs  # noqa: E402
 
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
 
@@ -80,18 +85,15 @@ class _Compare:
 
 def cpsat_optima(names, path: str) -> dict:
     """``{bench: {index: [status, latest, bound]}}`` from the CP-SAT results JSON at ``path``."""
-    if not os.path.exists(path):
-        return {}
-    with open(path) as f:
-        runs = json.load(f).get("runs", {})
-    out = {}
-    for name in names:
-        if name in runs:
-            out[name] = {
-                str(s["index"]): [s["status"], s.get("T"), s.get("bound")]
-                for s in runs[name]["subproblems"]
-            }
-    return out
+    runs = cpsat_runs(path)
+    return {
+        name: {
+            str(s["index"]): [s["status"], s.get("T"), s.get("bound")]
+            for s in runs[name]["subproblems"]
+        }
+        for name in names
+        if name in runs
+    }
 
 
 def run(problem, router, seed: int, limit: float | None = None) -> tuple[Solution, float]:
@@ -118,11 +120,9 @@ def suite_table(specs, limit, overrides, astar: bool, optima: str) -> None:
     with open(os.path.join(here, "data", "peers.json")) as f:
         peers = json.load(f)["peers"]
     opt = {}
-    if os.path.exists(optima):
-        with open(optima) as f:
-            for k, v in json.load(f).get("runs", {}).items():
-                s0 = v["subproblems"][0]
-                opt[k] = (s0["T"] if s0["status"] == "optimal" else None, s0.get("bound"))
+    for k, v in cpsat_runs(optima).items():
+        s0 = v["subproblems"][0]
+        opt[k] = (s0["T"] if s0["status"] == "optimal" else None, s0.get("bound"))
     names = []
     for spec in specs:
         if spec in ("suite1", "suite2"):
@@ -202,7 +202,7 @@ def main() -> None:
     ap.add_argument("--no-astar", action="store_true", help="skip the A* rows")
     ap.add_argument("--suite-table", nargs="*", default=[],
                     help="per-case table: suite1, suite2 or case names (IACA vs A*, peer)")
-    ap.add_argument("--optima", default="benchmarks/results/cpsat_optimum.json",
+    ap.add_argument("--optima", default=str(OPTIMA),
                     help="CP-SAT results JSON (benchmarks/cpsat_optimum.py) for the optima")
     ap.add_argument("--time-limit", type=float, default=None,
                     help="scheduler seconds per subproblem (default: scheduler.api's)")
@@ -215,9 +215,7 @@ def main() -> None:
             overrides[k] = ast.literal_eval(v)
         except (ValueError, SyntaxError):
             overrides[k] = v  # a bare word: a string option such as direction=paper
-    print(f"machine: {platform.node()} {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}; seeds {args.seeds}; "
-          f"AntRouter overrides {overrides}")
+    print(f"machine: {machine()}; seeds {args.seeds}; AntRouter overrides {overrides}")
     opt = {} if args.no_cpsat else cpsat_optima(args.bench, args.optima)
     print()
     print("| bench | router | seed | routed | = CP-SAT opt | sum T | sum opt T | gap | "

@@ -20,16 +20,19 @@ from __future__ import annotations
 
 import argparse
 import ast
-import os
-import platform
+import sys
 import time
 import warnings
+from pathlib import Path
 
 from dmfb.io import load_problem
 from scheduler.ants import AntRouter
 from scheduler.astar import AStarRouter
 from scheduler.prioritized import PrioritizedScheduler
 from scheduler.view import Reservations
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine  # noqa: E402
 
 
 def record(names, limit: int, time_limit: float) -> list:
@@ -159,9 +162,8 @@ def main() -> None:
                     help="compare the routers' work units with their CPU time")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    print(f"machine: {platform.node()} {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}; "
-          f"benchmarks {args.bench}; scheduler budget {args.time_limit:g} s")
+    print(f"machine: {machine()}; benchmarks {args.bench}; "
+          f"scheduler budget {args.time_limit:g} s")
     configs = [ast.literal_eval(c) for c in args.config]
     if args.calibrate:
         calibrate(args.bench, args.time_limit, configs)

@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -26,6 +25,10 @@ from dmfb.io import bundled_names, load_problem
 from dmfb.metrics import benchmark_metrics
 from dmfb.validate import ILLEGAL_RULES, validate
 from scheduler import route
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import cpsat_optima as cpsat_runs  # noqa: E402
+from _common import machine  # noqa: E402
 
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
 HERE = Path(__file__).parent
@@ -40,10 +43,7 @@ def peers() -> dict:
 def cpsat_optima(name: str) -> dict[int, int]:
     """Proven CP-SAT optima of the latest arrival per subproblem, where
     ``benchmarks/results/cpsat_optimum.json`` (written by ``cpsat_optimum.py``) has them."""
-    path = HERE / "results" / "cpsat_optimum.json"
-    if not path.exists():
-        return {}
-    run = json.loads(path.read_text()).get("runs", {}).get(name)
+    run = cpsat_runs().get(name)
     if not run:
         return {}
     return {s["index"]: s["T"] for s in run["subproblems"] if s.get("T_proven")}
@@ -120,12 +120,9 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=None, help="seconds per subproblem")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    cpu = platform.processor() or platform.machine()
     print(
         f"prioritised A* (scheduler.route router='astar'), seed {args.seed}, time limit "
-        f"{args.time_limit or 'default'} s per subproblem; {platform.node()} {cpu}, "
-        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, "
-        f"Python {platform.python_version()}\n"
+        f"{args.time_limit or 'default'} s per subproblem; {machine()}\n"
     )
     peer = peers()
     assay_table(args.seed, args.time_limit, peer)
