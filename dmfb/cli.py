@@ -19,6 +19,12 @@ stderr (``dmfb CMD: ...``) and never a traceback:
       clean up and no partial file is left; the CLI prints ``dmfb CMD: interrupted``
 ====  ==========================================================================
 
+An interrupt that a library swallows (an exception raised inside a destructor or a C
+callback is only printed as "Exception ignored") still ends the command: no
+:func:`dmfb.io.atomic_output` commits after it, the status is 130 / 143 even if the command
+then returns, and if it has not unwound :data:`GRACE_S` seconds after the signal, the open
+temp files are removed and the process exits at once with that status.
+
 >>> main(["--version"]) == 0  # doctest: +ELLIPSIS
 dmfb ...
 True
