@@ -7,6 +7,12 @@ pheromone evaporates and each ant deposits ``Q / S_k`` with ``S_k = x L_k + y T_
 edges it used (eqs. (5), (8), (9)); finally the pheromone is clipped to
 ``[tau_min, tau_max]`` (eq. (10)). The best path is the one of least S.
 
+Two presets (``preset=``): ``"paper"`` (:meth:`IACA.paper`) is the algorithm exactly as printed
+with section 5's settings, for Table 1; ``"robust"`` (the default) is the best configuration
+of ``benchmarks/aco_robustness.py``: ``direction="field"``, ``turn_mode="circular"``,
+``deposit="iteration_best"``, ``beta=8``, ``tau_ratio=0.1``, ``local_search=True`` with
+``ls_ants=5`` and ``patience=30``. Parameters passed explicitly override the preset's values.
+
 Choices where the paper is silent or ambiguous (each is a constructor option):
 
 * **Turn labels** (Figure 2 is missing): 1..8 clockwise from north, see
@@ -41,8 +47,10 @@ Choices where the paper is silent or ambiguous (each is a constructor option):
 >>> import numpy as np
 >>> grid = np.zeros((6, 6), dtype=bool); grid[2:4, 1:5] = True
 >>> r = IACA(n_ants=10, n_iterations=10).plan(grid, seed=1)
->>> r.path[0], r.path[-1], r.turns <= 3
-((0, 0), (5, 5), True)
+>>> r.path[0], r.path[-1], r.turns <= 3, r.preset
+((0, 0), (5, 5), True, 'robust')
+>>> IACA.paper().get_params()["direction"]
+'paper'
 """
 
 from __future__ import annotations

@@ -70,6 +70,7 @@ def test_human_summary_and_file_map(capsys, tmp_path):
         ("0 1\n0 0\n", ["--start=-1,0"], "off the"),
         ("0 0\n0 0\n", ["--max-steps", "-1"], "--max-steps"),
         ("0 1\n1 0\n", [], "unreachable"),
+        ("0 1\n1 0\n", ["--no-optimum"], "unreachable"),
         ("0 0\n0 0\n", ["--ants", "0"], "--ants must be a positive integer"),
         ("0 0\n0 0\n", ["--iterations", "-3"], "--iterations must be a positive integer"),
         ("0 0\n0 0\n", ["--start", "x"], "ROW,COL"),
@@ -100,3 +101,9 @@ def test_unreadable_map_file(capsys, tmp_path):
     m.write_bytes(b"\xff\xfe\x00")
     rc, _, err = run(capsys, "plan", str(m))
     assert rc == 2 and "cannot read map" in err and len(err.strip().splitlines()) == 1
+
+
+def test_no_optimum_skips_the_exact_search(capsys):
+    rc, out, err = run(capsys, "plan", "g20_classic_weilei001", "--json", "--no-optimum", *FAST)
+    data = json.loads(out)
+    assert rc == 0 and data["optimum"] is None and data["path"][-1] == [19, 19]

@@ -41,11 +41,12 @@ def _summary(r, exact, show_path: bool) -> str:
             f"({why.get(r.stop_reason, r.stop_reason)}); abandoned ants {r.abandoned_ants}; "
             f"seed {r.seed}"
         )
-    gap = r.score - exact.score
-    lines.append(
-        f"  exact optimum: min score {exact.score:.3f} (gap {gap:+.3f}, "
-        f"{100 * gap / exact.score:+.1f}%)"
-    )
+    if exact is not None:
+        gap = r.score - exact.score
+        lines.append(
+            f"  exact optimum: min score {exact.score:.3f} (gap {gap:+.3f}, "
+            f"{100 * gap / exact.score:+.1f}%)"
+        )
     if show_path:
         lines.append("  path: " + " ".join(f"{a},{b}" for a, b in r.path))
     return "\n".join(lines)
@@ -128,18 +129,23 @@ def run(args: argparse.Namespace) -> int:
     if args.y < 0 or args.x <= 0:
         raise InputError("need --x > 0 and --y >= 0")
     moves = {"corner_cutting": args.corner_cutting, "connectivity": args.connectivity}
-    try:
-        reference = ex.min_score_path(grid, start, goal, x=args.x, y=args.y, **moves)
-    except ex.Unreachable:
-        raise InputError(
-            f"goal {goal[0]},{goal[1]} is unreachable from start {start[0]},{start[1]} "
-            f"({'with' if args.corner_cutting else 'without'} corner cutting, "
-            f"{args.connectivity}-connected; exact search)",
-            file=args.map,
-        ) from None
+    unreachable = InputError(
+        f"goal {goal[0]},{goal[1]} is unreachable from start {start[0]},{start[1]} "
+        f"({'with' if args.corner_cutting else 'without'} corner cutting, "
+        f"{args.connectivity}-connected)",
+        file=args.map,
+    )
     names = ("as", "acs", "iaca") if args.algorithm == "all" else (args.algorithm,)
+    reference = None
+    if not args.no_optimum or "exact" in names:
+        try:
+            reference = ex.min_score_path(grid, start, goal, x=args.x, y=args.y, **moves)
+        except ex.Unreachable:
+            raise unreachable from None
     try:
         results = _run_all(names, grid, start, goal, reference, args)
+    except ex.Unreachable:  # found by the planners' distance field (no exact search ran)
+        raise unreachable from None
     except ValueError as exc:  # a parameter out of range, e.g. --rho 2
         raise InputError(str(exc)) from None
     main = results["iaca"] if args.algorithm == "all" else results[names[0]]
@@ -156,8 +162,10 @@ def run(args: argparse.Namespace) -> int:
             map=str(args.map),
             start=list(start),
             goal=list(goal),
-            optimum={"score": round(reference.score, 6), "length": round(reference.length, 6),
-                     "turns": reference.turns},
+            optimum=None if reference is None else {
+                "score": round(reference.score, 6), "length": round(reference.length, 6),
+                "turns": reference.turns,
+            },
         )
         if args.algorithm == "all":
             out["algorithms"] = {n: r.to_dict() for n, r in results.items()}
@@ -236,6 +244,9 @@ def register(subparsers) -> None:
     p.add_argument("--x", type=float, default=1.0, help="length weight of S (default 1)")
     p.add_argument("--y", type=float, default=1.0, help="turns weight of S (default 1)")
     p.add_argument("--path", action="store_true", help="also print the path's cells")
+    p.add_argument("--no-optimum", action="store_true",
+                   help="skip the exact search for the optimum (its gap is not shown; on "
+                   "large maps it takes longer than the colony)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write the paths and curves figure")
     p.set_defaults(func=run)
