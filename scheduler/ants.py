@@ -113,7 +113,7 @@ class AntStats:
     greedy_best: int = 0
     """Calls whose best route is the greedy ant's first one (the colony found no better)."""
     infeasible: int = 0
-    """Failures the lookahead proved: no sequence of open states reaches the goal in time."""
+    """Failures the sweeps proved: no sequence of open states reaches the goal in time."""
     improved: int = 0
     """Calls where the stochastic ants improved on the greedy ant's arrival or found one."""
     cached: int = 0
