@@ -1,31 +1,34 @@
-"""The CP-SAT optimum per subproblem: status, latest arrival T or its proven bound, solve time.
+"""The CP-SAT optimum per subproblem: status, latest arrival T or its proven bound, work, memory.
 
-For every subproblem of the four assays and every Suite I/II file, ``solve_subproblem`` (hinted
-with the prioritised A* solution unless ``--no-hint``) proves the minimal latest arrival T and
-then, in a second solve at that T, looks for the fewest used cells (``--cells-limit``). Every
-solution is checked by the validator before it is counted. ``--compare`` times the two
-strategies (iterative deepening on T against one model that minimises T) on the same
-subproblems.
+For every subproblem of the chosen benchmarks, :class:`scheduler.cpsat.CPSATSolver` proves the
+minimal latest arrival T (iterative deepening from the lower bound; optionally hinted with the
+prioritised A* solution, ``--hint astar``) and then, in a second solve at that T, looks for the
+fewest used cells (``--cells-limit``, 0 to skip). Every solution is checked by the validator
+before it is counted. Each benchmark file runs in a child process under an address-space limit
+(``--mem-limit``), so that its peak resident memory (``VmHWM``) is measured on its own.
+
+Budgets are CP-SAT deterministic seconds (the same figures on any machine); the wall times
+depend on the machine and its load, printed with the results.
 
 Usage::
 
-    python benchmarks/cpsat_optimum.py                      # assays and suites (long)
+    python benchmarks/cpsat_optimum.py --only suite1 --suite-limit 100 --cells-limit 0
     python benchmarks/cpsat_optimum.py --only assays
-    python benchmarks/cpsat_optimum.py --only suite1 suite2 --suite-limit 30
-    python benchmarks/cpsat_optimum.py --only in-vitro_1 --compare
+    python benchmarks/cpsat_optimum.py --only suite1/test_48_48_1 --cells-limit 0
+    python benchmarks/cpsat_optimum.py --table            # the tables of the JSON again
 
-Writes (merging with earlier runs of other benchmarks) ``benchmarks/results/cpsat_optimum.json``:
-``{"runs": {name: {"machine", "settings", "subproblems": [{"index", "status", "routed", "T",
-"bound", "lb", "cells", "cellset", "wall", "cpu", "valid", ...}]}}}`` which the tables
-benchmark can reuse, and prints a markdown summary with the machine and its load.
+Writes (merging with the records of other benchmarks) ``benchmarks/results/cpsat_optimum.json``:
+``{"runs": {name: {"machine", "settings", "peak_rss_mb", "wall", "subproblems": [{"index",
+"status", "routed", "T", "bound", "T_proven", "lb", "work", "wall", "cells", "cellset",
+"valid", ...}]}}}`` (the optima the other benchmarks read) and ``cpsat_optimum.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
+import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -36,7 +39,11 @@ from dmfb.io import atomic_write_text, bundled_names, load_problem
 from dmfb.metrics import subproblem_metrics
 from dmfb.model import Solution
 from dmfb.validate import validate
-from scheduler.cpsat import lower_bound, solve_subproblem
+from scheduler.bounds import lower_bound
+from scheduler.cpsat import CPSATSolver
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results" / "cpsat_optimum.json"
@@ -48,37 +55,6 @@ GROUPS = {
 }
 
 
-def machine() -> dict:
-    """The machine and its load (1-minute average) at the time of asking."""
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((ln.split(":", 1)[1].strip() for ln in f if "model name" in ln), cpu)
-    except OSError:
-        pass
-    return {
-        "node": platform.node(),
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "ortools": ortools.__version__,
-        "load": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-    }
-
-
-def astar_hint(problem, sub, seed: int):
-    """The prioritised A* solution of ``sub`` (None if it fails or A* is unavailable)."""
-    try:
-        from scheduler.api import route_subproblem
-
-        sol = route_subproblem(problem, sub, "astar", seed=seed, time_limit=5.0)
-    except Exception as exc:  # the hint is optional; never let it stop the benchmark
-        print(f"  (no A* hint for {problem.name} #{sub.index}: {exc})", file=sys.stderr)
-        return None
-    return sol if sol.routed else None
-
-
 def _check(problem, sub, ss) -> list[str]:
     if not ss.routed:
         return []
@@ -87,10 +63,10 @@ def _check(problem, sub, ss) -> list[str]:
 
 def run_one(problem, sub, limit: float, args) -> dict:
     """Prove T for one subproblem, then (``--cells-limit``) the fewest cells at T; validate."""
-    hint = astar_hint(problem, sub, args.seed) if args.hint else None
     kw = {"workers": args.workers, "seed": args.seed, "strategy": args.strategy}
+    solver = CPSATSolver(time_limit=limit, hint=args.hint, **kw)
     wall = time.perf_counter()
-    ss = solve_subproblem(problem, sub, time_limit=limit, objective="latest", hint=hint, **kw)
+    ss = solver.solve(problem, sub)
     wall = time.perf_counter() - wall
     bad = _check(problem, sub, ss)
     t = ss.latest_arrival if ss.routed else None
@@ -104,7 +80,7 @@ def run_one(problem, sub, limit: float, args) -> dict:
         "bound": ss.bound,
         "T_proven": t is not None and ss.bound is not None and ss.bound >= t,
         "lb": lower_bound(problem, sub),
-        "hint_T": hint.latest_arrival if hint else None,
+        "work": ss.work,
         "wall": round(wall, 3),
         "cpu": round(ss.cpu_time, 3),
         "valid": ss.routed and not bad,
@@ -118,8 +94,8 @@ def run_one(problem, sub, limit: float, args) -> dict:
     best = ss
     if ss.routed and args.cells_limit > 0:
         wall = time.perf_counter()
-        cs = solve_subproblem(
-            problem, sub, time_limit=args.cells_limit, objective="cells", latest=t, hint=ss, **kw
+        cs = CPSATSolver(time_limit=args.cells_limit, objective="cells", latest=t, **kw).solve(
+            problem, sub, hint=ss
         )
         row["cells_wall"] = round(time.perf_counter() - wall, 3)
         row["cells_status"] = cs.status
@@ -135,39 +111,106 @@ def run_one(problem, sub, limit: float, args) -> dict:
     return row
 
 
-def summary_row(name: str, subs: list[dict]) -> str:
-    """One markdown row: counts by status, sums of T and bounds, times."""
-    n = len(subs)
-    proven = sum(1 for s in subs if s["T_proven"])
-    opt = sum(1 for s in subs if s["status"] == "optimal")
-    feas = sum(1 for s in subs if s["status"] == "feasible")
-    unk = sum(1 for s in subs if s["status"] == "unknown")
-    inf = sum(1 for s in subs if s["status"] == "infeasible")
-    invalid = sum(1 for s in subs if s["routed"] and not s["valid"])
-    t_sum = sum(s["T"] for s in subs if s["T"] is not None)
-    b_sum = sum(s["bound"] or 0 for s in subs)
-    t_max = max((s["T"] for s in subs if s["T"] is not None), default=None)
-    walls = [s["wall"] for s in subs]
-    cells = [s for s in subs if s["cells"] is not None]
-    c_sum = sum(s["cells"] for s in cells)
-    c_opt = sum(1 for s in subs if s["cells_status"] == "optimal")
-    c_wall = sum(s["cells_wall"] or 0 for s in subs)
-    return (
-        f"| {name} | {n} | {proven} | {opt} | {feas} | {unk} | {inf} | {invalid} | "
-        f"{t_sum} | {t_max} | {b_sum} | {max(walls):.2f} | {sum(walls):.1f} | "
-        f"{c_sum} | {c_opt} | {c_wall:.1f} |"
-    )
+def peak_rss_mb() -> float:
+    """This process's peak resident memory (VmHWM) in MB."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def child(name: str, args) -> int:
+    """Run one benchmark file here; print its record as one JSON line."""
+    problem = load_problem(name)
+    limit = args.assay_limit if name in ASSAYS else args.suite_limit
+    wall = time.perf_counter()
+    subs = [run_one(problem, sub, limit, args) for sub in problem.subproblems]
+    record = {
+        "subproblems": subs,
+        "wall": round(time.perf_counter() - wall, 2),
+        "peak_rss_mb": round(peak_rss_mb(), 1),
+    }
+    print(json.dumps(record))
+    return 0
+
+
+def run_isolated(name: str, args, argv: list[str]) -> dict:
+    """One benchmark file in a child process under ``--mem-limit`` bytes of address space."""
+    limit = int(args.mem_limit)
+
+    def guard():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    cmd = [sys.executable, str(Path(__file__).resolve()), *argv, "--child", name]
+    got = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=guard, check=False)
+    lines = [ln for ln in got.stdout.splitlines() if ln.startswith("{")]
+    if got.returncode != 0 or not lines:
+        tail = got.stderr.strip().splitlines()[-3:]
+        return {"error": f"exit {got.returncode}: {' | '.join(tail)}", "subproblems": []}
+    return json.loads(lines[-1])
 
 
 HEADER = (
-    "| benchmark | subproblems | T proven | optimal | feasible | unknown | infeasible | "
-    "invalid | sum T | max T | sum bound | max s | total s | cells | cells proven | cells s |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    "| benchmark | subproblems | T proven | sum T | sum bound | invalid | max work (det s) | "
+    "total work | max wall s | peak RSS MB | cells | cells proven |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+CASE_HEADER = (
+    "| case | nets | status | T | bound | LB | proven | work (det s) | wall s | peak RSS MB |\n"
+    "|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
+def summary_row(name: str, run: dict) -> str:
+    """One markdown row per benchmark file."""
+    subs = run["subproblems"]
+    if not subs:
+        return f"| {name} | error: {run.get('error', '?')} |"
+    proven = sum(1 for s in subs if s["T_proven"])
+    invalid = sum(1 for s in subs if s["routed"] and not s["valid"])
+    t_sum = sum(s["T"] for s in subs if s["T"] is not None)
+    b_sum = sum(s["bound"] or 0 for s in subs)
+    cells = sum(s["cells"] or 0 for s in subs)
+    c_opt = sum(1 for s in subs if s["cells_status"] == "optimal")
+    works = [s.get("work") or 0 for s in subs]
+    return (
+        f"| {name} | {len(subs)} | {proven} | {t_sum} | {b_sum} | {invalid} | {max(works):.2f} | "
+        f"{sum(works):.1f} | {max(s['wall'] for s in subs):.1f} | {run.get('peak_rss_mb', '-')} | "
+        f"{cells} | {c_opt} |"
+    )
+
+
+def case_row(name: str, run: dict) -> str:
+    """One markdown row for a one-subproblem file (Suite I/II)."""
+    if not run["subproblems"]:
+        return f"| {name} | error: {run.get('error', '?')} |"
+    s = run["subproblems"][0]
+    return (
+        f"| {name.split('/')[-1]} | {s['nets']} | {s['status']} | {s['T'] if s['T'] else '-'} | "
+        f"{s['bound']} | {s['lb']} | {'yes' if s['T_proven'] else 'no'} | "
+        f"{s.get('work') or 0:.2f} | {s['wall']:.1f} | {run.get('peak_rss_mb', '-')} |"
+    )
+
+
+def tables(runs: dict) -> str:
+    """The markdown tables of the records."""
+    out = ["Per benchmark file:", "", HEADER]
+    out += [summary_row(name, run) for name, run in runs.items()]
+    singles = {n: r for n, r in runs.items() if len(r["subproblems"]) == 1 or r.get("error")}
+    if singles:
+        out += ["", "Per case:", "", CASE_HEADER]
+        out += [case_row(name, run) for name, run in singles.items()]
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark; print the table; write the JSON."""
+    """Run the benchmark; print the tables; write the JSON and the markdown."""
+    argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
         "--only",
@@ -175,94 +218,68 @@ def main(argv: list[str] | None = None) -> int:
         default=["assays", "suite1", "suite2"],
         help="groups (assays, suite1, suite2) or benchmark names",
     )
-    ap.add_argument("--assay-limit", type=float, default=20.0, help="s per assay subproblem")
-    ap.add_argument("--suite-limit", type=float, default=30.0, help="s per Suite file")
+    ap.add_argument("--assay-limit", type=float, default=20.0, help="det s per assay subproblem")
+    ap.add_argument("--suite-limit", type=float, default=100.0, help="det s per Suite file")
     ap.add_argument(
         "--cells-limit",
         type=float,
         default=10.0,
-        help="s for the fewest-cells solve at the optimal T (0: skip)",
+        help="det s for the fewest-cells solve at the optimal T (0: skip)",
     )
     ap.add_argument("--strategy", choices=("deepening", "direct"), default="deepening")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--no-hint", dest="hint", action="store_false", help="no A* hint")
-    ap.add_argument(
-        "--compare",
-        action="store_true",
-        help="time deepening against direct (objective latest, no hint)",
-    )
+    ap.add_argument("--hint", choices=("astar",), default=None, help="start from A*'s routes")
+    ap.add_argument("--mem-limit", type=float, default=8e9, help="bytes of address space")
     ap.add_argument("-o", "--output", default=str(OUT))
-    ap.add_argument("--table", action="store_true", help="print the table of the JSON; no run")
+    ap.add_argument("--table", action="store_true", help="print the tables of the JSON; no run")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child:
+        return child(args.child, args)
 
+    path = Path(args.output)
+    data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
     if args.table:
-        data = json.loads(Path(args.output).read_text())
-        print(HEADER)
-        for name, run in data["runs"].items():
-            print(summary_row(name, run["subproblems"]))
+        print(tables(data["runs"]), end="")
         return 0
 
     names: list[str] = []
     for item in args.only:
         names += GROUPS.get(item, [item])
-    print(f"# CP-SAT optimum; seed {args.seed}, {args.workers} workers; {machine()}")
-
-    if args.compare:
-        print(
-            "| benchmark | strategy | proven | sum T | total s | max s |\n|---|---|---|---|---|---|"
-        )
-        for name in names:
-            problem = load_problem(name)
-            limit = args.assay_limit if name in ASSAYS else args.suite_limit
-            for strategy in ("deepening", "direct"):
-                args2 = argparse.Namespace(
-                    **{**vars(args), "strategy": strategy, "cells_limit": 0, "hint": False}
-                )
-                subs = [run_one(problem, sub, limit, args2) for sub in problem.subproblems]
-                walls = [s["wall"] for s in subs]
-                proven = sum(1 for s in subs if s["T_proven"])
-                t_sum = sum(s["T"] or 0 for s in subs)
-                print(
-                    f"| {name} | {strategy} | {proven}/{len(subs)} | {t_sum} | "
-                    f"{sum(walls):.1f} | {max(walls):.2f} |",
-                    flush=True,
-                )
-        return 0
-
-    path = Path(args.output)
-    data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
-    print(HEADER)
+    settings = {
+        "time_limit_assay": args.assay_limit,
+        "time_limit_suite": args.suite_limit,
+        "cells_limit": args.cells_limit,
+        "strategy": args.strategy,
+        "workers": args.workers,
+        "seed": args.seed,
+        "hint": args.hint,
+        "mem_limit": args.mem_limit,
+        "ortools": ortools.__version__,
+    }
+    print(f"# CP-SAT optimum; {settings}; {machine()}", flush=True)
+    child_argv = [a for a in argv if a != "--table"]
+    done: dict = {}
     for name in names:
-        problem = load_problem(name)
-        limit = args.assay_limit if name in ASSAYS else args.suite_limit
         before = machine()
-        subs = []
-        for sub in problem.subproblems:
-            subs.append(run_one(problem, sub, limit, args))
-            s = subs[-1]
-            if s["status"] != "optimal" or (s["routed"] and not s["valid"]):
-                print(
-                    f"  {name} #{s['index']}: {s['status']} T={s['T']} bound={s['bound']} "
-                    f"lb={s['lb']} valid={s['valid']} {s['wall']:.1f}s",
-                    file=sys.stderr,
-                )
-        print(summary_row(name, subs), flush=True)
-        data["runs"][name] = {
-            "machine": before,
-            "load_after": machine()["load"],
-            "settings": {
-                "time_limit": limit,
-                "cells_limit": args.cells_limit,
-                "strategy": args.strategy,
-                "workers": args.workers,
-                "seed": args.seed,
-                "hint": "astar" if args.hint else None,
-            },
-            "subproblems": subs,
-        }
+        run = run_isolated(name, args, child_argv)
+        run.update(
+            {
+                "machine": before,
+                "machine_after": machine(),
+                "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                "settings": settings,
+            }
+        )
+        done[name] = run
+        data["runs"][name] = run
+        line = case_row(name, run) if len(run["subproblems"]) == 1 else summary_row(name, run)
+        print(line, flush=True)
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+        atomic_write_text(path.with_suffix(".md"), tables(data["runs"]))
+    print(tables(done), end="")
     return 0
 
 

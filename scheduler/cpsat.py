@@ -115,6 +115,33 @@ class _Space:
         """The number of states (occupancy variables)."""
         return int(self.live.sum())
 
+    def subset(self, keep: Sequence[int]) -> _Space:
+        """The space of the droplets ``drops[i]`` for ``i`` in ``keep`` only."""
+        keep = list(keep)
+        return _Space(
+            self.view,
+            [self.drops[i] for i in keep],
+            self.horizon,
+            self.live[keep],
+            self.block[keep],
+            self.sinks[keep],
+        )
+
+
+def _relaxation(space: _Space, cap: int) -> _Space | None:
+    """The droplets with the least slack (smallest cones first among equals), as many as fit in
+    ``cap`` states: if they cannot all be parked by the horizon, nor can all droplets (fewer
+    droplets, fewer constraints). None if fewer than two fit or all of them would."""
+    n = len(space.drops)
+    sizes = space.live.reshape(n, -1).sum(axis=1)
+    # A droplet's states per cycle grow with its slack: the mean layer size orders them.
+    order = np.lexsort((-sizes, sizes / (space.horizon + 1)))
+    total = np.cumsum(sizes[order])
+    k = int(np.searchsorted(total, cap, side="right"))
+    if k < 2 or k >= n:
+        return None
+    return space.subset(sorted(order[:k].tolist()))
+
 
 def _space(
     view: TimeExpandedView,
@@ -639,11 +666,13 @@ def _solve_at(
     hint: dict[int, list[Cell]] | None,
     cells: bool = False,
     objective: str | None = None,
+    space: _Space | None = None,
 ) -> _Outcome:
     """Is there a routing with every droplet parked by ``horizon``? (fewest cells with
-    ``cells``; earliest arrivals with ``objective``)."""
+    ``cells``; earliest arrivals with ``objective``; ``space``: of some droplets only)."""
     drops = list(range(len(view.droplets)))
-    space = _space(view, drops, horizon)
+    if space is None:
+        space = _space(view, drops, horizon)
     cost = BUILD_COST * space.size
     if cost > clock.left or clock.out():
         clock.charge(clock.left)
@@ -662,19 +691,23 @@ def _solve_at(
         out.cells = round(solver.objective_value)
         out.cells_bound = round(solver.best_objective_bound)
     what = st if st != "unknown" else f"unknown, {_out_of(clock)}"
+    some = "" if len(space.drops) == len(drops) else f" of {len(space.drops)} droplets"
     out.log.append(
-        f"T={horizon}: {what} ({solver.deterministic_time:.2f} det s, {m.stats['x']} x-vars)"
+        f"T={horizon}{some}: {what} ({solver.deterministic_time:.2f} det s, {m.stats['x']} x-vars)"
     )
     return out
 
 
-def _deepening(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome:
+def _deepening(view, lb, ub, clock, workers, seed, hint, known=None, max_states=None) -> _Outcome:
     """Feasibility per latest arrival T = lb, lb+1, ..., ub; the first feasible T is optimal.
 
     ``known``: legal routes (checked by the validator) with latest arrival ``ub``, e.g. the
     hint; once every T below ``ub`` is proven infeasible they are optimal, with no solve at ub.
+    Where the model of T would exceed ``max_states`` states, the least-slack droplets alone
+    are tried first (:func:`_relaxation`): infeasible for them proves T infeasible.
     """
     log: list[str] = []
+    drops = list(range(len(view.droplets)))
     for t in range(lb, ub + 1):
         if t == ub and known is not None:
             log.append(f"T={t}: the hint (legal, checked by the validator)")
@@ -682,7 +715,19 @@ def _deepening(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome
         if clock.out():
             log.append(f"T={t}: {_out_of(clock)}")
             return _Outcome("unknown", None, t, log=log)
-        out = _solve_at(view, t, clock, workers, seed, hint)
+        space = _space(view, drops, t)
+        part = None
+        if max_states is not None and space.size > max_states:
+            part = _relaxation(space, max_states // 2)
+        if part is not None:
+            out = _solve_at(view, t, clock, workers, seed, hint, space=part)
+            log += out.log
+            if out.status == "infeasible":
+                continue
+            if clock.out():
+                log.append(f"T={t}: {_out_of(clock)}")
+                return _Outcome("unknown", None, t, log=log)
+        out = _solve_at(view, t, clock, workers, seed, hint, space=space)
         log += out.log
         if out.status == "infeasible":
             continue
@@ -692,7 +737,7 @@ def _deepening(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome
     return _Outcome("infeasible", None, ub + 1, log=log)
 
 
-def _direct(view, lb, ub, clock, workers, seed, hint, known=None) -> _Outcome:
+def _direct(view, lb, ub, clock, workers, seed, hint, known=None, max_states=None) -> _Outcome:
     """One model with horizon ``ub`` that minimises the latest arrival (then their sum)."""
     out = _solve_at(view, ub, clock, workers, seed, hint, objective="latest")
     if out.status == "infeasible":
@@ -747,7 +792,10 @@ class CPSATSolver:
     * ``hint``: ``"astar"`` to start from the prioritised A* solution (an upper bound and a
       solution hint), or None;
     * ``wall_cap``: a wall-clock safety net in seconds (default ``60 + 10 * time_limit``);
-      when it fires the result's ``reason`` says so and the answer may depend on the machine.
+      when it fires the result's ``reason`` says so and the answer may depend on the machine;
+    * ``max_states``: where the model of a latest arrival T would hold more occupancy states,
+      the droplets with the least slack are tried alone first (half as many states): if they
+      cannot make T, nor can all (None: never).
 
     ``solve`` returns a :class:`~dmfb.model.SubproblemSolution` whose ``status`` is "optimal",
     "feasible" (a solution, not proven), "infeasible" (none within the horizon) or "unknown",
@@ -768,6 +816,7 @@ class CPSATSolver:
         latest: int | None = None,
         hint: str | None = None,
         wall_cap: float | None = None,
+        max_states: int | None = 300_000,
     ):
         if objective not in ("latest", "cells"):
             raise ValueError(f"objective must be 'latest' or 'cells', not {objective!r}")
@@ -788,10 +837,11 @@ class CPSATSolver:
         self.latest = latest
         self.hint = hint
         self.wall_cap = wall_cap
+        self.max_states = max_states
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
-        names = "seed time_limit workers objective strategy horizon latest hint wall_cap"
+        names = "seed time_limit workers objective strategy horizon latest hint wall_cap max_states"
         return {k: getattr(self, k) for k in names.split()}
 
     def solve(
@@ -854,10 +904,10 @@ class CPSATSolver:
             t_opt, t_status, t_bound = self.latest, "given", None
         else:
             run = _deepening if self.strategy == "deepening" else _direct
-            out = run(view, lb, ub, clock, workers, seed, hint_routes, known)
+            out = run(view, lb, ub, clock, workers, seed, hint_routes, known, self.max_states)
             if out.routes is None and ub < cap and out.status == "infeasible":
                 # Nothing up to the hint's latest arrival: the hint breaks a rule. Search on.
-                more = run(view, ub + 1, cap, clock, workers, seed, None)
+                more = run(view, ub + 1, cap, clock, workers, seed, None, None, self.max_states)
                 more.log = [*out.log, "the hint is not a legal routing", *more.log]
                 out = more
             if out.routes is None and out.status == "unknown" and known is not None:
@@ -900,6 +950,7 @@ def solve_subproblem(
     hint: SubproblemSolution | None = None,
     strategy: str = "deepening",
     wall_cap: float | None = None,
+    max_states: int | None = 300_000,
 ) -> SubproblemSolution:
     """Route ``sub`` exactly with a :class:`CPSATSolver` of these parameters (``hint``: a
     routed solution to start from)."""
@@ -912,6 +963,7 @@ def solve_subproblem(
         horizon=horizon,
         latest=latest,
         wall_cap=wall_cap,
+        max_states=max_states,
     )
     return solver.solve(problem, sub, hint=hint)
 

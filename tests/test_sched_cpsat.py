@@ -447,3 +447,25 @@ def test_repair_frees_a_three_pin_net_whole():
     assert new.status == "optimal" and new.routes[2] == routes[2]
     assert validate_subproblem(p, sub, _as_solution(p, sub, new.routes)) == []
     assert max(len(new.routes[d]) - 1 for d in (0, 1)) == 6
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_relaxation_keeps_the_optimum(seed):
+    """With ``max_states`` small, the least-slack droplets alone are tried first at each T;
+    the proven optimum is the same as without, and the routes are legal."""
+    from scheduler.cpsat import _relaxation, _space
+
+    problem, sub = _random_instance(seed, size=7, nets=5)
+    view = TimeExpandedView(problem, sub)
+    space = _space(view, range(len(view.droplets)), lower_bound(problem, sub))
+    sizes = sorted(space.live.reshape(len(view.droplets), -1).sum(axis=1).tolist())
+    cap = sum(sizes[:3])
+    part = _relaxation(space, cap)
+    assert part is not None and 2 <= len(part.drops) < len(view.droplets) and part.size <= cap
+    plain = solve_subproblem(problem, sub, time_limit=10, max_states=None)
+    relaxed = solve_subproblem(problem, sub, time_limit=10, max_states=2 * cap)
+    assert plain.status == relaxed.status
+    if plain.routed:
+        assert relaxed.latest_arrival == plain.latest_arrival == relaxed.bound
+        assert validate_subproblem(problem, sub, relaxed.droplets) == []
+        assert "droplets:" in relaxed.reason
