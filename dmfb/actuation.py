@@ -5,15 +5,16 @@ takes in (``dispenses``: a droplet appears at a port cell *before* a cycle's row
 applied) and gives out (``outputs``: the droplet on a port cell leaves before that
 cycle's row). :func:`replay` plays it on a simple electrowetting model, independent of
 whatever produced it: each cycle a droplet at cell ``c`` looks at the electrodes that are
-on among ``c`` and its four neighbours (cells under or next to *other* droplets belong
-to those):
+on among ``c`` and its four neighbours (an electrode that is the only one lit next to
+another droplet, or under it, belongs to that droplet):
 
 * only ``c``: it stays; exactly one neighbour and not ``c``: it moves there;
 * two opposite neighbours and not ``c``: it splits in two;
 * none: it is *unheld* (an error); anything else is *ambiguous* (an error).
 
 Droplets that end on one cell merge. Two droplets on diagonally or orthogonally adjacent
-cells *touch* (a contact is reported; the caller decides if that merge was intended).
+cells *touch* (a contact is reported; the caller decides if that merge was intended) and
+from then on move as one liquid body that covers the lit electrodes next to its parts.
 
 >>> act = Actuation(4, 1, np.zeros((3, 1, 4), dtype=np.uint8), dispenses=[(0, (0, 0))])
 >>> act.on[0, 0, 1] = act.on[1, 0, 2] = act.on[2, 0, 2] = 1
@@ -74,6 +75,31 @@ class Replay:
 _N4 = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
+def _touching(drops: list[Cell]) -> dict[Cell, list[Cell] | None]:
+    """For each droplet, the group of droplets it touches (8-adjacency), or None if alone."""
+    group: dict[Cell, list[Cell] | None] = {c: None for c in drops}
+    seen: set[Cell] = set()
+    cells = set(drops)
+    for c in drops:
+        if c in seen:
+            continue
+        comp, todo = [], [c]
+        seen.add(c)
+        while todo:
+            a = todo.pop()
+            comp.append(a)
+            for dx in (-1, 0, 1):
+                for dy in (-1, 0, 1):
+                    b = (a[0] + dx, a[1] + dy)
+                    if b in cells and b not in seen:
+                        seen.add(b)
+                        todo.append(b)
+        if len(comp) > 1:
+            for a in comp:
+                group[a] = comp
+    return group
+
+
 def replay(act: Actuation, start: list[Cell] | None = None) -> Replay:
     """Play ``act`` from the droplets in ``start`` (default none) and its dispenses."""
     drops: list[Cell] = list(start or [])
@@ -98,17 +124,25 @@ def replay(act: Actuation, start: list[Cell] | None = None) -> Replay:
                 errors.append(f"cycle {k}: dispense at {cell}, which holds a droplet")
             drops.append(cell)
         row = act.on[k]
-        occupied = set(drops)
-        nxt: list[Cell] = []
+        lits = {}
         for c in drops:
             near = [c] + [(c[0] + dx, c[1] + dy) for dx, dy in _N4]
-            lit = [p for p in near if 0 <= p[0] < w and 0 <= p[1] < h and row[p[1], p[0]]]
+            lits[c] = [p for p in near if 0 <= p[0] < w and 0 <= p[1] < h and row[p[1], p[0]]]
+        # A droplet with one lit electrode (or its own) claims it; another droplet next
+        # to that electrode is not pulled by it (the two touch; a contact is reported).
+        claims: dict[Cell, set[Cell]] = {}
+        for c, lit in lits.items():
+            own = c if c in lit else (lit[0] if len(lit) == 1 else None)
+            if own is not None:
+                claims.setdefault(own, set()).add(c)
+        nxt: list[Cell] = []
+        blob = _touching(drops)
+        for c in drops:
+            if blob[c] is not None:
+                continue
+            lit = [p for p in lits[c] if p == c or c in claims.get(p, {c})]
             if c in lit:
-                # A lit neighbour that another droplet can reach is that droplet's target
-                # (it comes to touch this one; the contact is reported below).
-                others = [p for p in lit if p != c and p not in occupied
-                          and not any(abs(p[0] - o[0]) + abs(p[1] - o[1]) <= 1
-                                      for o in occupied if o != c)]
+                others = [p for p in lit if p != c]
                 if others:
                     errors.append(f"cycle {k}: droplet at {c} is held and pulled to {others}")
                 nxt.append(c)
@@ -123,6 +157,14 @@ def replay(act: Actuation, start: list[Cell] | None = None) -> Replay:
             else:
                 errors.append(f"cycle {k}: droplet at {c} is pulled to {lit} (ambiguous)")
                 nxt.append(c)
+        for members in {id(b): b for b in blob.values() if b is not None}.values():
+            # Touching droplets are one liquid body: it follows every lit electrode next to
+            # any of its parts (they merge as they reach one cell).
+            body = sorted({p for c in members for p in lits[c]})
+            if not body or any(not lits[c] for c in members):
+                errors.append(f"cycle {k}: touching droplets at {sorted(members)} are unheld")
+                body = sorted(set(body) | {c for c in members if not lits[c]})
+            nxt += body
         drops = sorted(set(nxt))
         for i, a in enumerate(drops):
             for b in drops[i + 1:]:

@@ -1,0 +1,141 @@
+"""``synthesize(assay, arch)``: schedule, bind and place, route every step, actuate, check.
+
+>>> from dmfb.formats.bioassay_json import load_assay, load_architecture
+>>> r = synthesize(load_assay("pcr"), load_architecture("pcr"), router="astar")
+>>> r.schedule.makespan, r.schedule.lower_bound, r.violations
+(11, 11, [])
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+from dmfb.actuation import Actuation
+from dmfb.bioassay import Architecture, Assay, Schedule
+from dmfb.errors import InputError
+from dmfb.model import Problem, Solution, Subproblem, SubproblemSolution
+from scheduler.synthesis.flow import build_actuation, routing_steps
+from scheduler.synthesis.schedule import cpsat_schedule, list_schedule
+
+__all__ = ["DEADLINES", "SCHEDULERS", "Synthesis", "synthesize"]
+
+SCHEDULERS = ("cpsat", "list")
+DEADLINES = (20, 40, 100)
+"""Timing constraints tried in turn for a step's routing (100 = one schedule second)."""
+
+
+@dataclass
+class Synthesis:
+    """Everything one synthesis produced, and what the flow validator said of it."""
+
+    assay: Assay
+    arch: Architecture
+    schedule: Schedule
+    problem: Problem
+    solution: Solution
+    times: list[int]
+    """The schedule time (s) of each routing subproblem, in subproblem order."""
+    deadlines: list[int]
+    actuation: Actuation | None
+    violations: list[str]
+    cpu: dict[str, float] = field(default_factory=dict)
+    router: str = ""
+    seed: int = 0
+
+    @property
+    def routing_cycles(self) -> int:
+        """The summed latest arrivals of all routing subproblems."""
+        return sum(s.latest_arrival for s in self.solution.subproblems if s.routed)
+
+    @property
+    def used_cells(self) -> int:
+        """The summed used cells (cells some route visits) of all subproblems."""
+        from dmfb.metrics import subproblem_metrics
+
+        return sum(subproblem_metrics(s, self.problem.subproblem(s.index)).used_cells or 0
+                   for s in self.solution.subproblems if s.routed)
+
+    @property
+    def over_limit(self) -> int:
+        """How many subproblems needed more than the classic 20 cycles."""
+        return sum(1 for s in self.solution.subproblems if s.routed and s.latest_arrival > 20)
+
+
+def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed: int,
+               improve: bool) -> tuple[SubproblemSolution, int]:
+    from dmfb.validate import ILLEGAL_RULES, validate
+    from scheduler import route
+
+    last = None
+    for deadline in DEADLINES:
+        if deadline > arch.clock_hz and deadline != DEADLINES[0]:
+            break
+        p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
+        sol = route(p, router=router, seed=seed, **({} if improve else {"improve": False}))
+        ss = sol.subproblems[0]
+        bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
+        if ss.routed and not bad:
+            ss.index = sub.index
+            return ss, deadline
+        last = ss
+    assert last is not None
+    last.index = sub.index
+    last.routed = False
+    return last, DEADLINES[-1]
+
+
+def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
+               router: str = "iaca", seed: int = 0, max_time: float = 3.0,
+               improve: bool = False) -> Synthesis:
+    """Synthesise ``assay`` on ``arch`` end to end and check the whole flow.
+
+    ``scheduler``: ``"cpsat"`` (exact, deterministic budget ``max_time``) or ``"list"``;
+    ``router``: any :func:`scheduler.route` router (``improve``: let it run its
+    improvement search after the first routes; slower, fewer cycles). Routing failures
+    and broken rules come back in ``violations``; nothing is raised for them.
+    """
+    from dmfb.flowcheck import check_flow
+
+    if scheduler not in SCHEDULERS:
+        raise InputError(f"unknown scheduler {scheduler!r} (choose from "
+                         f"{', '.join(SCHEDULERS)})")
+    assay.check(arch)
+    cpu: dict[str, float] = {}
+    c0 = time.process_time()
+    if scheduler == "cpsat":
+        sched = cpsat_schedule(assay, arch, max_time=max_time, seed=seed)
+    else:
+        sched = list_schedule(assay, arch)
+    c1 = time.process_time()
+    cpu["schedule"] = c1 - c0
+    steps = routing_steps(assay, arch, sched)
+    c2 = time.process_time()
+    cpu["place"] = c2 - c1
+    name = f"{assay.name}_on_{arch.name}"
+    subs, sols, deadlines = [], [], []
+    for _, sub in steps:
+        ss, deadline = _route_one(name, arch, sub, router, seed, improve)
+        subs.append(sub)
+        sols.append(ss)
+        deadlines.append(deadline)
+    c3 = time.process_time()
+    cpu["route"] = c3 - c2
+    problem = Problem(name, arch.width, arch.height, tuple(subs),
+                      timing_constraint=max(deadlines, default=DEADLINES[0]),
+                      source=f"synthesis:{assay.name}")
+    solution = Solution(name, sols, router=router, seed=seed)
+    violations = [f"step t={t} (subproblem {ss.index}): not routed within "
+                  f"{DEADLINES[-1]} cycles: {ss.reason}"
+                  for (t, _), ss in zip(steps, sols, strict=True) if not ss.routed]
+    act = None
+    if not violations:
+        act = build_actuation(assay, arch, sched, steps, solution)
+    c4 = time.process_time()
+    cpu["actuate"] = c4 - c3
+    times = [t for t, _ in steps]
+    violations += check_flow(assay, arch, sched, problem, solution, times, act,
+                             deadlines=deadlines)
+    cpu["check"] = time.process_time() - c4
+    return Synthesis(assay, arch, sched, problem, solution, times, deadlines, act,
+                     violations, cpu, router, seed)
