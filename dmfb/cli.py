@@ -45,7 +45,7 @@ from contextlib import contextmanager
 from dmfb.errors import InputError, RoutingError, Terminated
 
 COMMANDS = ("plan", "info", "validate", "stats", "show", "animate", "export", "route", "batch",
-            "report", "view")
+            "report", "view", "synth")
 
 
 def version() -> str:
