@@ -183,6 +183,14 @@ class Assay:
             if op.kind == OUTPUT and not arch.outputs():
                 raise InputError(f"assay {self.name}: node {op.id} needs an output reservoir; "
                                  f"architecture {arch.name} has none", file=where)
+            fl = [self.op(p).fluid for p in self.parents(op.id) if self.op(p).kind == DISPENSE]
+            for f in set(fl):
+                if fl.count(f) > len(arch.inputs(f)):
+                    raise InputError(
+                        f"assay {self.name}: node {op.id} takes {fl.count(f)} freshly dispensed "
+                        f"droplets of {f!r}, but architecture {arch.name} has "
+                        f"{len(arch.inputs(f))} reservoir(s) of it (a droplet waits on its "
+                        "reservoir's port)", file=where)
             if op.kind in SITE_KINDS and not arch.sites:
                 raise InputError(f"assay {self.name}: architecture {arch.name} has no module "
                                  "sites", file=where)
@@ -268,7 +276,7 @@ class Architecture:
     library: tuple[ModuleType, ...] = ()
     clock_hz: int = 100
     dispense_s: int = 2
-    source: str = ""
+    source: str = field(default="", compare=False)
     notes: tuple[str, ...] = field(default=(), compare=False)
 
     def fluids(self) -> set[str]:
