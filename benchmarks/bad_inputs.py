@@ -201,13 +201,13 @@ def cases(folder: Path) -> list[Case]:
              slow=True),
         Case("Ctrl-C during route protein_1 --router cpsat -o", [
             "route", "protein_1", "--router", "cpsat", "-o", o], expect=(130,), owner="lead",
-            signal_after=(signal.SIGINT, 6.0), must_say="interrupted", slow=True),
+            signal_after=(signal.SIGINT, 2.5), must_say="interrupted", slow=True),
         Case("SIGTERM during route protein_1 --router cpsat -o", [
             "route", "protein_1", "--router", "cpsat", "-o", o], expect=(143,), owner="lead",
-            signal_after=(signal.SIGTERM, 6.0), must_say="interrupted", slow=True),
+            signal_after=(signal.SIGTERM, 2.5), must_say="interrupted", slow=True),
         Case("Ctrl-C during route protein_1 (iaca) -o", [
             "route", "protein_1", "-o", o], expect=(130,), owner="lead",
-            signal_after=(signal.SIGINT, 4.0), must_say="interrupted", slow=True),
+            signal_after=(signal.SIGINT, 2.5), must_say="interrupted", slow=True),
     ]
     return cases
 
@@ -249,6 +249,8 @@ def run_case(case: Case, folder: Path) -> dict:
     after = {p.name for p in folder.iterdir()}
     left = sorted(after - before - set(case.keep))
     problems = []
+    if case.signal_after is not None and sent_at is None:
+        problems.append("ended before the signal was sent: inconclusive")
     if proc.returncode not in case.expect:
         problems.append(f"exit {proc.returncode}, expected {'/'.join(map(str, case.expect))}")
     traceback = "Traceback" in err
@@ -296,6 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default="", help="run only cases whose name contains this")
     parser.add_argument("--skip-slow", action="store_true", help="skip the signal cases")
     parser.add_argument("--json", action="store_true", help="print JSON lines, not a table")
+    parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     print(f"# bad_inputs: {platform.node()} {platform.platform()}, Python "
@@ -308,6 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         os.chmod(folder, 0o777)  # nobody (the unwritable-folder case) must reach it
         _fixtures(folder)
         results = []
+        if args.markdown:
+            print("\n| case | owner | exit (wanted) | traceback | leftovers | verdict |")
+            print("|---|---|---|---|---|---|")
         for case in cases(folder):
             if args.only not in case.name or (args.skip_slow and case.slow):
                 continue
@@ -315,6 +321,11 @@ def main(argv: list[str] | None = None) -> int:
             results.append(res)
             if args.json:
                 print(json.dumps(res))
+            elif args.markdown:
+                verdict = "clean" if res["clean"] else "**not clean**: " + "; ".join(
+                    res["problems"])
+                print(f"| {res['case']} | {res['owner']} | {res['exit']} ({res['expected']}) | "
+                      f"{'yes' if res['traceback'] else 'no'} | {len(res['left'])} | {verdict} |")
             else:
                 mark = "clean" if res["clean"] else "NOT CLEAN: " + "; ".join(res["problems"])
                 sig = "" if res["after_signal_s"] is None else \
