@@ -48,7 +48,8 @@ def test_architecture_flip_top_left():
     arch = load_architecture("ivd")
     ports = {r.name: arch.port(r) for r in arch.reservoirs}
     # peer (x, y-down): north x=2 -> top row; west y=2 -> model y 16; east y=8 -> 10
-    assert ports["in_n2"] == (2, 18) and ports["in_w2"] == (0, 16) and ports["output_e8"] == (14, 10)
+    assert ports["in_n2"] == (2, 18) and ports["in_w2"] == (0, 16)
+    assert ports["output_e8"] == (14, 10)
     assert arch.sites[0].rect.y1 == 14 and arch.sites[0].rect.y2 == 16
 
 

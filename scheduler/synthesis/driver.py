@@ -68,17 +68,22 @@ def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed
     from scheduler import route
 
     last = None
+    # The asked router first; if a step defeats it, the other prioritised router.
+    routers = [router] + [r for r in ("astar", "iaca") if r != router]
     for deadline in DEADLINES:
         if deadline > arch.clock_hz and deadline != DEADLINES[0]:
             break
         p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
-        sol = route(p, router=router, seed=seed, **({} if improve else {"improve": False}))
-        ss = sol.subproblems[0]
-        bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
-        if ss.routed and not bad:
-            ss.index = sub.index
-            return ss, deadline
-        last = ss
+        for who in routers if deadline == DEADLINES[-1] else routers[:1]:
+            sol = route(p, router=who, seed=seed, **({} if improve else {"improve": False}))
+            ss = sol.subproblems[0]
+            bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
+            if ss.routed and not bad:
+                ss.index = sub.index
+                if who != router:
+                    ss.reason = f"routed by {who} (fallback)"
+                return ss, deadline
+            last = ss
     assert last is not None
     last.index = sub.index
     last.routed = False

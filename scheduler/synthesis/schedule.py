@@ -265,6 +265,10 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
             else:
                 inner = [p for p in assay.parents(n) if kind[p] != DISPENSE]
                 near = [cells[chosen[p]] for p in inner]
+                # A fresh droplet comes from its fluid's reservoir (the nearest, if several).
+                near += [min((cells[r] for r in cand[p]), key=lambda c: _dist(c, cells[r0]))
+                         for p in assay.parents(n) if kind[p] == DISPENSE
+                         for r0 in [cand[n][0]]]
                 held = {chosen[p] for p in inner if hold[p] == a}
             r = min(opts, key=lambda r: (0 if r in held else 1,
                                          sum(_dist(c, cells[r]) for c in near),
