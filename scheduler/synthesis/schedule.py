@@ -253,7 +253,12 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
 
     phases = [[n for n in kind if kind[n] != DISPENSE], [n for n in kind if kind[n] == DISPENSE]]
     for group in phases:
-        for n in sorted(group, key=lambda n: (start[n], topo[n])):
+        def chained(n: str) -> int:
+            """0 if a producer of ``n`` leaves its site as ``n`` starts (it may stay)."""
+            return 0 if any(kind[p] != DISPENSE and hold[p] == start[n]
+                            and len(assay.children(p)) == 1 for p in assay.parents(n)) else 1
+
+        for n in sorted(group, key=lambda n: (start[n], chained(n), topo[n])):
             a, b = start[n], max(hold[n], start[n] + 1)
             opts = [r for r in cand[n] if free(r, a, b)]
             if not opts:
