@@ -66,6 +66,12 @@ def _fixtures(folder: Path) -> None:
     (folder / "t0.in").write_text("grid 8 8 0\nnets 1\nnet 0 0 0 0 7 7 1\n")
     (folder / "same_sink.in").write_text(
         "grid 8 8 50\nnets 2\nnet 0 0 0 0 5 5 1\nnet 1 7 0 0 5 5 1\n")
+    (folder / "start_blocked.txt").write_text("1 0 0\n0 0 0\n0 0 0\n")
+    (folder / "goal_walled.txt").write_text("0 1 0\n1 1 0\n0 0 0\n")
+    (folder / "overlap.in").write_text(
+        "grid 8 8 50\nnets 2\nnet 0 0 0 0 5 5 1\nnet 1 1 1 0 7 7 1\n")
+    (folder / "tight.in").write_text("grid 8 8 3\nnets 1\nnet 0 0 0 0 5 5 10\n")
+    (folder / "malformed.in").write_text("grid 8 8 50\nnets 1\nnet 0 0 0 0 5\n")
     (folder / "walled.in").write_text("grid 8 8 50\nblock 4 0 4 7\nnets 1\nnet 0 0 0 0 7 7 1\n")
     save_solution(Solution("protein_1", [SubproblemSolution(1, True, [])]),
                   folder / "protein_1_sol.json")
@@ -155,6 +161,17 @@ def cases(folder: Path) -> list[Case]:
         Case("plan --plot missing/x.png", ["plan", "rps_test1_20x20",
                                            "--plot", str(folder / "missing/x.png")],
              owner="plan", must_say="missing"),
+        Case("README: a malformed file", ["info", str(folder / "malformed.in")],
+             must_say="malformed.in:3"),
+        Case("README: overlapping droplets", ["route", str(folder / "overlap.in")],
+             must_say="static fluidic constraint"),
+        Case("README: a start on an obstacle", ["plan", str(folder / "start_blocked.txt")],
+             owner="plan", must_say="start"),
+        Case("README: an unreachable goal", ["plan", str(folder / "goal_walled.txt")],
+             owner="plan", must_say="goal"),
+        Case("README: a subproblem that cannot be routed (exit 1, the reason)",
+             ["route", str(folder / "tight.in"), "-o", str(folder / "t.json")], expect=(1,),
+             owner="lead", must_say="timing constraint"),
         Case("plan with start == goal", ["plan", "rps_test1_20x20", "--goal", "0,0"],
              expect=(0, 2), owner="plan"),
         Case("info /dev/zero (an endless input)", ["info", "/dev/zero"], must_say="too large"),
@@ -260,7 +277,7 @@ def run_case(case: Case, folder: Path) -> dict:
         problems.append("internal error (a bug)")
     if left:
         problems.append(f"left {', '.join(left)}")
-    said = err if proc.returncode != 0 else out + err
+    said = err if proc.returncode == 2 else out + err  # exit 1 gives its reason on stdout
     if case.must_say and case.must_say not in said:
         problems.append(f"does not say {case.must_say!r}")
     if proc.returncode == 2 and err.strip().count("\n") > 0 and "warning" not in err:
