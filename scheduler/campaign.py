@@ -51,6 +51,7 @@ __all__ = [
     "comparable",
     "expand_problems",
     "load_campaign_file",
+    "merge_parts",
     "plan_tasks",
     "read_rows",
     "routing_tasks",
@@ -209,9 +210,10 @@ def _problem_payload(name: str) -> tuple[dict, str, float]:
     else:
         text = bundled_resource(name).read_text("utf-8")
     sha = _sha(write_problem_json(problem))
-    cost = sum(len(s.nets) ** 1.5 * problem.width * problem.height
-               for s in problem.subproblems)
-    return {"text": text, "name": problem.name, "file": name}, sha, float(cost)
+    subs = [(s.index, float(max(1, len(s.nets)) ** 1.5 * problem.width * problem.height))
+            for s in problem.subproblems]
+    payload = {"text": text, "name": problem.name, "file": name, "subs": subs}
+    return payload, sha, sum(c for _, c in subs)
 
 
 def routing_tasks(
@@ -298,17 +300,34 @@ def _routes_sha(solution) -> str:
     return _sha(_canon(doc))
 
 
-def _route_row(task: Task, keep_solution: bool) -> dict:
+def _parse(task: Task):
     from dmfb.formats import read_problem_text
-    from dmfb.metrics import benchmark_metrics
+
+    p = task.payload
+    return read_problem_text(p["text"], name=p["name"], file=p["file"])
+
+
+def _route_part(task: Task, subs: list[int] | None):
+    """Route (some subproblems of) the task's problem; the solution and the violations."""
     from dmfb.validate import ILLEGAL_RULES, validate
     from scheduler import route
 
-    p = task.payload
-    problem = read_problem_text(p["text"], name=p["name"], file=p["file"])
+    problem = _parse(task)
     solution = route(problem, router=task.solver, seed=task.seed, time_limit=task.time_limit,
-                     **dict(task.params))
-    violations = [v for v in validate(problem, solution) if v.rule in ILLEGAL_RULES]
+                     subproblems=subs, **dict(task.params))
+    violations = [str(v) for v in validate(problem, solution, subs) if v.rule in ILLEGAL_RULES]
+    return problem, solution, violations
+
+
+def _route_row(task: Task, keep_solution: bool) -> dict:
+    problem, solution, violations = _route_part(task, None)
+    return _route_figures(problem, solution, violations, keep_solution)
+
+
+def _route_figures(problem, solution, violations: list[str], keep_solution: bool) -> dict:
+    """The row's figures of a whole solution (also for one merged from parts)."""
+    from dmfb.metrics import benchmark_metrics
+
     m = benchmark_metrics(solution, problem)
     bounds = []
     for ss in solution.subproblems:
@@ -343,6 +362,42 @@ def _route_row(task: Task, keep_solution: bool) -> dict:
         from dmfb.formats.jsonfmt import write_solution_json
 
         row["_solution"] = write_solution_json(solution)
+    return row
+
+
+def _part_doc(task: Task, subs: list[int]) -> dict:
+    from dmfb.formats.jsonfmt import solution_to_dict
+
+    _, solution, violations = _route_part(task, subs)
+    return {"_part": solution_to_dict(solution), "_violations": violations}
+
+
+def merge_parts(task: Task, parts: Sequence[dict], keep_solution: bool = False) -> dict:
+    """The task's row from the rows of its subproblem parts (see :func:`run_task`)."""
+    from dmfb.formats.jsonfmt import solution_from_dict
+    from dmfb.model import Solution
+
+    row = _base_row(task)
+    bad = [p for p in parts if "_part" not in p]
+    if bad:
+        row.update(status=bad[0].get("status") or "error",
+                   reason=f"subproblems {bad[0].get('_subproblems')}: {bad[0].get('reason')}")
+    else:
+        problem = _parse(task)
+        order = {s.index: k for k, s in enumerate(problem.subproblems)}
+        subs = []
+        for p in parts:
+            subs.extend(solution_from_dict(p["_part"]).subproblems)
+        subs.sort(key=lambda ss: order.get(ss.index, len(order)))
+        first = parts[0]["_part"]
+        solution = Solution(first["problem"], subs, router=first.get("router", ""),
+                            seed=first.get("seed"))
+        violations = [v for p in parts for v in p["_violations"]]
+        row.update(_route_figures(problem, solution, violations, keep_solution))
+    row.update(cpu_s=round(sum(p.get("cpu_s") or 0 for p in parts), 3),
+               wall_s=round(sum(p.get("wall_s") or 0 for p in parts), 3),
+               peak_rss_mb=max((p.get("peak_rss_mb") or 0 for p in parts), default=None),
+               worker=" ".join(sorted({str(p.get("worker")) for p in parts})))
     return row
 
 
@@ -383,10 +438,12 @@ def _plan_row(task: Task, keep_solution: bool) -> dict:
     return row
 
 
-def _compute(task: Task, keep_solution: bool) -> dict:
+def _compute(task: Task, keep_solution: bool, subs: list[int] | None = None) -> dict:
     try:
         if task.kind == "plan":
             return _plan_row(task, keep_solution)
+        if subs is not None:
+            return _part_doc(task, subs)
         return _route_row(task, keep_solution)
     except MemoryError:
         return {"status": "memory", "reason": "MemoryError (over the memory cap)"}
@@ -427,7 +484,7 @@ def _die_with_parent() -> None:
 
 
 def _run_forked(task: Task, keep_solution: bool, cap_s: float | None,
-                memory_mb: float | None) -> tuple[dict, float, float]:
+                memory_mb: float | None, subs: list[int] | None) -> tuple[dict, float, float]:
     """Run the task in a forked child; ``(row part, cpu seconds, peak RSS MB)``."""
     rfd, wfd = os.pipe()
     pid = os.fork()
@@ -441,7 +498,7 @@ def _run_forked(task: Task, keep_solution: bool, cap_s: float | None,
 
                 limit = int(memory_mb * 2**20)
                 resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-            data = pickle.dumps(_compute(task, keep_solution))
+            data = pickle.dumps(_compute(task, keep_solution, subs))
             view = memoryview(data)
             while view:
                 view = view[os.write(wfd, view):]
@@ -486,29 +543,39 @@ def _run_forked(task: Task, keep_solution: bool, cap_s: float | None,
 
 
 def run_task(task: Task, *, keep_solution: bool = False, cap_s: float | None = None,
-             memory_mb: float | None = None, isolate: bool = True) -> dict:
+             memory_mb: float | None = None, isolate: bool = True,
+             subproblems: list[int] | None = None) -> dict:
     """Run one task and return its row (never raises for a failing task).
 
     ``isolate``: in a forked child (POSIX), which makes ``cap_s`` (wall seconds) and
-    ``memory_mb`` enforceable and CPU/peak memory the task's own.
+    ``memory_mb`` enforceable and CPU/peak memory the task's own. ``subproblems``: route only
+    those (1-based) and return a *part* for :func:`merge_parts` instead of a row.
     """
     if isolate and hasattr(os, "fork"):
         _preload()
     t0 = time.perf_counter()
     if isolate and hasattr(os, "fork"):
-        part, cpu, rss = _run_forked(task, keep_solution, cap_s, memory_mb)
+        part, cpu, rss = _run_forked(task, keep_solution, cap_s, memory_mb, subproblems)
     else:
         import resource
 
         c0 = time.process_time()
-        part = _compute(task, keep_solution)
+        part = _compute(task, keep_solution, subproblems)
         cpu = time.process_time() - c0
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    row = _base_row(task)
+    row = _base_row(task) if subproblems is None else {"_subproblems": subproblems}
     row.update(part)
     row.update(cpu_s=round(cpu, 3), wall_s=round(time.perf_counter() - t0, 3),
                peak_rss_mb=round(rss, 1), worker=_worker_name())
     return row
+
+
+def _units(task: Task, split: bool) -> list[tuple[list[int] | None, float]]:
+    """The pieces a task runs as: the whole task, or one per subproblem, with their costs."""
+    if not split or task.kind != "route" or task.payload.get("subs") is None \
+            or len(task.payload["subs"]) < 2:
+        return [(None, task.cost)]
+    return [([k], c) for k, c in task.payload["subs"]]
 
 
 def _base_row(task: Task) -> dict:
@@ -674,6 +741,7 @@ def run_campaign(
     csv_path: str | os.PathLike | None = None,
     on_row: Callable[[dict], None] | None = None,
     progress: bool = True,
+    split: bool | None = None,
 ) -> CampaignResult:
     """Run ``tasks``; stream rows to ``output`` (JSON lines) and write ``csv_path``.
 
@@ -684,7 +752,11 @@ def run_campaign(
     * ``resume``: skip tasks that already have a row in ``output`` (those whose status is
       in ``retry`` run again);
     * ``solutions``: a folder to write each task's solution JSON into;
-    * ``on_row(row)``: called with each new row as it arrives.
+    * ``on_row(row)``: called with each new row as it arrives;
+    * ``split``: on dask, run each subproblem of a multi-subproblem task as its own piece
+      (default), so that one big assay does not hold up the end of a campaign; the row is
+      the same (the routers treat subproblems independently), with ``cpu_s``/``wall_s`` the
+      sum over the pieces and ``cap_s`` applying per piece.
 
     Ctrl-C cancels the tasks in flight and re-raises ``KeyboardInterrupt``; every finished
     row is already in ``output``.
@@ -743,7 +815,8 @@ def run_campaign(
             for t in todo:
                 keep(run_task(t, **kw))
         elif todo:
-            n_workers = _run_dask(todo, keep, kw, workers, scheduler_address, bar)
+            n_workers = _run_dask(todo, keep, kw, workers, scheduler_address, bar,
+                                  True if split is None else split)
     finally:
         if fh is not None:
             fh.close()
@@ -758,8 +831,8 @@ def run_campaign(
 
 
 def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
-              workers: int | None, address: str | None, bar: _Progress) -> int:
-    """Submit every task, longest first, and keep the rows as they finish."""
+              workers: int | None, address: str | None, bar: _Progress, split: bool) -> int:
+    """Submit every task (or its subproblems), longest first; keep the rows as they finish."""
     import logging
 
     from distributed import Client, LocalCluster, as_completed
@@ -781,26 +854,38 @@ def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
     try:
         n_workers = len(client.scheduler_info().get("workers", {}))
         bar.workers = max(1, n_workers)
-        by_key = {}
+        by_key: dict[str, tuple[Task, int]] = {}
+        parts: dict[str, list[dict | None]] = {}
         futures = []
         for t in todo:
-            f = client.submit(run_task, t, key=f"dmfb-{t.id}", pure=False,
-                              priority=int(t.cost), **kw)
-            by_key[f.key] = t
-            futures.append(f)
+            units = _units(t, split)
+            parts[t.id] = [None] * len(units)
+            for j, (subs, cost) in enumerate(units):
+                key = f"dmfb-{t.id}" + ("" if subs is None else f"-{j}")
+                f = client.submit(run_task, t, key=key, pure=False, priority=int(cost),
+                                  subproblems=subs, **kw)
+                by_key[f.key] = (t, j)
+                futures.append(f)
         for fut in as_completed(futures):
-            t = by_key[fut.key]
+            t, j = by_key[fut.key]
             try:
                 row = fut.result()
             except FutureCancelledError:
                 continue
             except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
-                row = _base_row(t)
+                row = _base_row(t) if len(parts[t.id]) == 1 else {"_subproblems": j}
                 status = "killed" if type(exc).__name__ == "KilledWorker" else "error"
                 row.update(status=status, reason=f"{type(exc).__name__}: {exc}",
                            cpu_s=None, wall_s=None, peak_rss_mb=None, worker=None)
-            keep(row)
             fut.release()
+            mine = parts[t.id]
+            mine[j] = row
+            if len(mine) > 1:
+                if any(p is None for p in mine):
+                    continue
+                row = merge_parts(t, mine, kw["keep_solution"])
+            del parts[t.id]
+            keep(row)
     except KeyboardInterrupt:
         client.cancel(futures)
         raise

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
 
 from dmfb.cli import main
-from dmfb.io import load_problem, load_solution
+from dmfb.io import load_problem, load_solution, save_problem
 from dmfb.metrics import benchmark_metrics
 from dmfb.validate import validate
 from scheduler import campaign as cp
@@ -16,14 +17,24 @@ PROBLEM = "examples/entropy_fig1"
 FAST = {"improve": False}
 
 
-def _tasks(seeds=(0, 1)):
-    return cp.routing_tasks([PROBLEM], [("astar", FAST), ("iaca", FAST)], list(seeds),
+@pytest.fixture(scope="module")
+def twice(tmp_path_factory):
+    """A problem file with entropy_fig1's subproblem twice (so that tasks can be split)."""
+    p = load_problem(PROBLEM)
+    sub = p.subproblems[0]
+    path = tmp_path_factory.mktemp("twice") / "twice.json"
+    save_problem(replace(p, subproblems=(sub, replace(sub, index=2))), path)
+    return str(path)
+
+
+def _tasks(seeds=(0, 1), problems=(PROBLEM,)):
+    return cp.routing_tasks(list(problems), [("astar", FAST), ("iaca", FAST)], list(seeds),
                             time_limit=0.5)
 
 
 def _same(row):
     """What two runs of a task must agree on."""
-    return {k: v for k, v in cp.comparable(row).items() if k != "solution"}
+    return {k: v for k, v in cp.comparable(row).items() if k not in ("solution", "finished")}
 
 
 @pytest.fixture(scope="module")
@@ -78,15 +89,26 @@ def test_failures_are_rows_with_their_status(tmp_path):
     result = cp.run_campaign([bad], tmp_path / "a.jsonl", workers=0, progress=False)
     rows["error"] = result.rows[0]
     rows["timeout"] = cp.run_task(slow, cap_s=0.05)
-    rows["memory"] = cp.run_task(slow, memory_mb=40)
+    [big] = cp.routing_tasks(["suite1/test_48_48_1"], [("iaca", {})], [0], time_limit=30)
+    rows["memory"] = cp.run_task(big, memory_mb=40, cap_s=30)  # its view needs far more
     for status, row in rows.items():
         assert row["status"] == status, row
         assert row["reason"]
     assert "no_such_parameter" in rows["error"]["reason"]
 
 
-def test_local_cluster_interrupted_then_resumed_gives_the_same_rows(sequential, tmp_path):
-    _, first = sequential
+def test_split_parts_merge_into_the_whole_tasks_row(twice):
+    for task in _tasks((0,), (twice,)):
+        whole = cp.run_task(task)
+        parts = [cp.run_task(task, subproblems=[k]) for k in (1, 2)]
+        merged = cp.merge_parts(task, parts)
+        assert whole["status"] == "ok" and whole["subproblems"] == 2
+        assert _same(merged) == _same(whole)
+
+
+def test_local_cluster_interrupted_then_resumed_gives_the_same_rows(twice, tmp_path):
+    tasks = _tasks((0,), (PROBLEM, twice))
+    first = cp.run_campaign(tasks, None, workers=0, progress=False)
     out = tmp_path / "rows.jsonl"
     seen = []
 
@@ -95,13 +117,13 @@ def test_local_cluster_interrupted_then_resumed_gives_the_same_rows(sequential, 
         raise KeyboardInterrupt  # as Ctrl-C would, after the first finished row
 
     with pytest.raises(KeyboardInterrupt):
-        cp.run_campaign(_tasks(), out, workers=2, on_row=interrupt, progress=False)
+        cp.run_campaign(tasks, out, workers=2, on_row=interrupt, progress=False)
     kept = [json.loads(x) for x in out.read_text().splitlines()]
     assert [r["task"] for r in kept] == [seen[0]["task"]]
-    result = cp.run_campaign(_tasks(), out, workers=2, progress=False)
+    result = cp.run_campaign(tasks, out, workers=2, progress=False)  # split into subproblems
     assert result.workers == 2 and result.skipped == 1 and result.ran == 3
     rows = [json.loads(x) for x in out.read_text().splitlines()]
-    assert sorted(r["task"] for r in rows) == sorted(t.id for t in _tasks())
+    assert sorted(r["task"] for r in rows) == sorted(t.id for t in tasks)
     assert all(r["worker"].startswith("tcp://") for r in rows[1:])  # ran on dask workers
     assert [_same(r) for r in result.rows] == [_same(r) for r in first.rows]
 

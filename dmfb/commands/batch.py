@@ -109,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     if bad:
         raise InputError(f"--retry: unknown status {bad[0]!r} (known: {', '.join(cp.STATUSES)})")
     result = cp.run_campaign(tasks, out, resume=not args.fresh, retry=retry,
-                             solutions=args.solutions, csv_path=csv_path, **opts)
+                             solutions=args.solutions, csv_path=csv_path,
+                             split=False if args.whole else None, **opts)
     if args.json:
         doc = result.as_dict()
         doc["csv"] = str(csv_path)
@@ -171,6 +172,8 @@ def register(subparsers) -> None:
     p.add_argument("--memory-mb", type=float, metavar="MB", help="memory cap per task")
     p.add_argument("--solutions", metavar="DIR", help="write every solution JSON here")
     p.add_argument("--fresh", action="store_true", help="start over instead of resuming")
+    p.add_argument("--whole", action="store_true",
+                   help="on dask, run each task in one piece (default: one per subproblem)")
     p.add_argument("--retry", metavar="STATUS,...",
                    help="on resume, rerun the tasks whose row has one of these statuses")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
