@@ -21,9 +21,11 @@ Neighbourhoods (the choice adapts to what has paid off, ALNS-style roulette):
 
 Repairs: the per-droplet router (A* or IACA, through the scheduler's net routing, 3-pin
 merges included) re-inserts the freed nets in a new order (a latest one first, the rest
-shuffled); or, for neighbourhoods of at most ``exact_size`` nets, the exact CP-SAT model of
-the freed droplets with the others fixed as space-time obstacles
-(:func:`scheduler.cpsat.repair`, where it is available).
+shuffled); or, optionally (``exact_size``), the exact CP-SAT model of the freed droplets with
+the others fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small
+chip (cells x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once,
+hinted with the first solution: that is the exact repair of the largest neighbourhood, and it
+proves the optimum of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
 
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
@@ -55,6 +57,9 @@ __all__ = ["NEIGHBOURHOODS", "LNSSolver"]
 
 NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
 
+EXACT_STATE_COST = 20
+"""Work units charged per occupancy variable of an exact repair (model building)."""
+
 Routes = dict[int, list[Cell]]
 
 
@@ -67,7 +72,9 @@ class LNSSolver:
     * ``seed``: for the neighbourhood choices and the re-insertion orders;
     * ``max_size``: the most nets freed at once (the size adapts between 2 and this);
     * ``exact_size``: neighbourhoods of at most this many nets may be repaired by CP-SAT
-      (0: never); ``exact_time``: CP-SAT's deterministic seconds per repair;
+      (0, the default: never; on Suite I's 24 x 24 and 32 x 32 chips a repair costs as much
+      as ~40 router repairs and the summed latest arrival came out 7% worse with
+      ``exact_size=6``); ``exact_time``: CP-SAT's deterministic seconds per repair;
     * ``exact_share``: the share of the budget left after the first solution that goes to
       the exact repair of the *whole* subproblem (CP-SAT, from the lower bound up, hinted
       with the first solution): on small dense chips it proves the optimum outright, and
@@ -87,7 +94,7 @@ class LNSSolver:
         seed: int = 0,
         initial_share: float = 0.6,
         max_size: int = 8,
-        exact_size: int = 6,
+        exact_size: int = 0,
         exact_time: float = 0.5,
         exact_share: float = 0.8,
         exact_cells: int = 5000,
@@ -239,7 +246,8 @@ class LNSSolver:
                 k = int(rng.choice(len(NEIGHBOURHOODS), p=weights / weights.sum()))
                 free = self._neighbourhood(NEIGHBOURHOODS[k], view, routes, units, unit_of,
                                            size, rng, budget)
-                exact = len(free) <= self.exact_size and key[0] == 0
+                # Polishing at the bound (cells, sum of arrivals) uses the cheap repair only.
+                exact = len(free) <= self.exact_size and key[0] == 0 and key[1] > bound
                 op = int(rng.choice(2, p=ops / ops.sum())) if exact else 0
                 if op == 1:
                     new = self._exact(view, res, routes, free, key, rng, budget)
@@ -328,7 +336,9 @@ class LNSSolver:
             seed=int(rng.integers(1 << 30)), time_limit=self.exact_time, view=view,
         )
         self.stats["exact"] = self.stats.get("exact", 0) + 1
-        budget.charge(got.work * WORK_PER_SECOND)
+        # CP-SAT's deterministic time leaves out most of the model building in Python: charge
+        # it per modelled state too (about 20 microseconds each, measured on 32 x 32 chips).
+        budget.charge(got.work * WORK_PER_SECOND + EXACT_STATE_COST * got.states)
         if got.routes is None:
             return None
         for d in freed:

@@ -63,6 +63,12 @@ def _dist(a: Cell, b: Cell) -> int:
     return abs(a[0] - b[0]) + abs(a[1] - b[1])
 
 
+BOOKKEEPING = 2
+"""The scheduler charges each router call this many times the router's own work: its own
+bookkeeping around a call (reservations, conflict checks, holds) measured at about as much
+again (CPU over counted work 1.6-2.3 on Suite I files and dense 32 x 32 chips)."""
+
+
 def units_of(view: TimeExpandedView) -> list[Unit]:
     """The nets of the view as units, in net order."""
     by_net: dict[int, list[int]] = {}
@@ -284,7 +290,7 @@ class PrioritizedScheduler:
         try:
             return self.router(view, res, d, start, t0, goal, deadline)
         finally:
-            self._budget.charge(self.router.work - w0)
+            self._budget.charge(BOOKKEEPING * (self.router.work - w0))
 
     def _route_unit(
         self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int,
