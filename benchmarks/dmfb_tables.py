@@ -76,6 +76,13 @@ def run_router(problem, router: str, seed: int, params: dict | None = None) -> d
     return {"wall": wall, "violations": [str(v) for v in violations], "subs": subs, "sol": sol}
 
 
+def _run_all(job: tuple) -> dict:
+    """Every router row for one benchmark (a picklable unit of work for ``--jobs``)."""
+    name, seed, params = job
+    problem = load_problem(name)
+    return {r: run_router(problem, r, seed, params.get(r.split(",")[0])) for r in ROUTERS}
+
+
 def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
     """CP-SAT per subproblem: optimal T (bound), then fewest cells at that T."""
     out = []
@@ -323,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=list(GROUPS), help="assays suite1 suite2 or names")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=1, help="benchmarks routed in parallel")
     ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
     ap.add_argument(
@@ -356,10 +364,17 @@ def main(argv: list[str] | None = None) -> int:
         where += f"; IACA {iaca}"
     print(f"# seed {args.seed}; {where}; {machine()}")
     rows, raw = [], {}
-    for name in names:
+    jobs = [(name, args.seed, params) for name in names]
+    if args.jobs > 1:
+        # Budgets count work, so parallel runs give the same routes as sequential ones.
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+            results = pool.map(_run_all, jobs, chunksize=1)
+    else:
+        results = [_run_all(j) for j in jobs]
+    for name, runs in zip(names, results, strict=True):
         problem = load_problem(name)
-        runs = {r: run_router(problem, r, args.seed, params.get(r.split(",")[0]))
-                for r in ROUTERS}
         if name in cache:
             opt = cached_cpsat(problem, cache[name])
         else:
