@@ -21,7 +21,7 @@ from scheduler.synthesis.schedule import cpsat_schedule, list_schedule
 __all__ = ["DEADLINES", "SCHEDULERS", "Synthesis", "synthesize"]
 
 SCHEDULERS = ("cpsat", "list")
-DEADLINES = (20, 40, 100)
+DEADLINES = (20, 50, 100)
 """Timing constraints tried in turn for a step's routing (100 = one schedule second)."""
 
 
@@ -63,7 +63,7 @@ class Synthesis:
 
 
 def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed: int,
-               improve: bool) -> tuple[SubproblemSolution, int]:
+               improve: bool, work: float) -> tuple[SubproblemSolution, int]:
     from dmfb.validate import ILLEGAL_RULES, validate
     from scheduler import route
 
@@ -75,7 +75,8 @@ def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed
             break
         p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
         for who in routers if deadline == DEADLINES[-1] else routers[:1]:
-            sol = route(p, router=who, seed=seed, **({} if improve else {"improve": False}))
+            sol = route(p, router=who, seed=seed, time_limit=work,
+                        **({} if improve else {"improve": False}))
             ss = sol.subproblems[0]
             bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
             if ss.routed and not bad:
@@ -92,12 +93,13 @@ def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed
 
 def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
                router: str = "iaca", seed: int = 0, max_time: float = 3.0,
-               improve: bool = False) -> Synthesis:
+               improve: bool = False, route_work: float = 1.5) -> Synthesis:
     """Synthesise ``assay`` on ``arch`` end to end and check the whole flow.
 
     ``scheduler``: ``"cpsat"`` (exact, deterministic budget ``max_time``) or ``"list"``;
     ``router``: any :func:`scheduler.route` router (``improve``: let it run its
-    improvement search after the first routes; slower, fewer cycles). Routing failures
+    improvement search after the first routes; slower, fewer cycles; ``route_work``: its
+    work budget per attempt, in reference seconds). Routing failures
     and broken rules come back in ``violations``; nothing is raised for them.
     """
     from dmfb.flowcheck import check_flow
@@ -106,33 +108,47 @@ def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
         raise InputError(f"unknown scheduler {scheduler!r} (choose from "
                          f"{', '.join(SCHEDULERS)})")
     assay.check(arch)
-    cpu: dict[str, float] = {}
-    c0 = time.process_time()
+    cpu: dict[str, float] = {"schedule": 0.0, "place": 0.0, "route": 0.0}
+    # Aligning transfers on fewer boundaries saves routing cycles but crowds some steps;
+    # when a step cannot be routed, the list schedule is taken (same makespan where the
+    # bounds prove it optimal), then the CP-SAT schedule without the alignment.
+    for weight in (10, None, 0):
+        c0 = time.process_time()
+        if scheduler == "cpsat" and weight is not None:
+            sched = cpsat_schedule(assay, arch, max_time=max_time, seed=seed,
+                                   step_weight=weight)
+        else:
+            sched = list_schedule(assay, arch)
+        c1 = time.process_time()
+        cpu["schedule"] += c1 - c0
+        steps = routing_steps(assay, arch, sched)
+        c2 = time.process_time()
+        cpu["place"] += c2 - c1
+        name = f"{assay.name}_on_{arch.name}"
+        subs, sols, deadlines = [], [], []
+        for _, sub in steps:
+            ss, deadline = _route_one(name, arch, sub, router, seed, improve, route_work)
+            subs.append(sub)
+            sols.append(ss)
+            deadlines.append(deadline)
+            if not ss.routed:
+                break
+        c3 = time.process_time()
+        cpu["route"] += c3 - c2
+        if all(ss.routed for ss in sols) or scheduler != "cpsat":
+            break
     if scheduler == "cpsat":
-        sched = cpsat_schedule(assay, arch, max_time=max_time, seed=seed)
-    else:
-        sched = list_schedule(assay, arch)
-    c1 = time.process_time()
-    cpu["schedule"] = c1 - c0
-    steps = routing_steps(assay, arch, sched)
-    c2 = time.process_time()
-    cpu["place"] = c2 - c1
-    name = f"{assay.name}_on_{arch.name}"
-    subs, sols, deadlines = [], [], []
-    for _, sub in steps:
-        ss, deadline = _route_one(name, arch, sub, router, seed, improve)
-        subs.append(sub)
-        sols.append(ss)
-        deadlines.append(deadline)
-    c3 = time.process_time()
-    cpu["route"] = c3 - c2
+        sched.method += f" (step weight {weight})" if weight is not None else " (fallback)"
     problem = Problem(name, arch.width, arch.height, tuple(subs),
                       timing_constraint=max(deadlines, default=DEADLINES[0]),
                       source=f"synthesis:{assay.name}")
     solution = Solution(name, sols, router=router, seed=seed)
     violations = [f"step t={t} (subproblem {ss.index}): not routed within "
                   f"{DEADLINES[-1]} cycles: {ss.reason}"
-                  for (t, _), ss in zip(steps, sols, strict=True) if not ss.routed]
+                  for (t, _), ss in zip(steps, sols, strict=False) if not ss.routed]
+    if len(sols) < len(steps):
+        violations.append(f"{len(steps) - len(sols)} later step(s) not attempted")
+        steps = steps[:len(sols)]
     act = None
     if not violations:
         act = build_actuation(assay, arch, sched, steps, solution)

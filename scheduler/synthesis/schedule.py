@@ -207,7 +207,8 @@ def list_schedule(assay: Assay, arch: Architecture) -> Schedule:
     bounds = lower_bounds(assay, arch)
     order = {op.id: i for i, op in enumerate(assay.ops())}
     slots = dict(sorted(slots.items(), key=lambda kv: order[kv[0]]))
-    return Schedule(assay.name, arch.name, slots, method="list", status="heuristic",
+    status = "optimal" if max(v.end for v in slots.values()) <= bounds["best"] else "heuristic"
+    return Schedule(assay.name, arch.name, slots, method="list", status=status,
                     lower_bound=bounds["best"], bounds=bounds,
                     cpu_time=time.process_time() - cpu0)
 
@@ -284,7 +285,8 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
 
 
 def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
-                   workers: int = 1, seed: int = 0, wait_pass: bool = True) -> Schedule:
+                   workers: int = 1, seed: int = 0, wait_pass: bool = True,
+                   step_weight: int = 10) -> Schedule:
     """The CP-SAT schedule of minimum makespan (``optimal`` when proven), then bound.
 
     Identical resources (the sites of one kind, the reservoirs of one fluid, the output
@@ -292,12 +294,14 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
     colours the result. ``max_time`` is CP-SAT's *deterministic* time budget (work units,
     not seconds), so the result depends only on the inputs and ``seed``. A second pass
     with the makespan fixed minimises the total time droplets wait before their consumers
-    start (less parking). The list schedule is the hint and the fallback.
+    start (less parking) plus ``step_weight`` per boundary at which droplets move (fewer
+    routing steps). The list schedule is the hint and the fallback.
     """
     cpu0 = time.process_time()
     base = list_schedule(assay, arch)
     bounds = dict(base.bounds)
-    if base.makespan <= bounds["best"]:
+    proven = base.makespan <= bounds["best"]
+    if proven and not wait_pass:
         base.method, base.status = "cpsat", "optimal"
         base.cpu_time = time.process_time() - cpu0
         return base
@@ -360,24 +364,43 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
         solver.parameters.max_memory_in_mb = 2000
         return solver
 
-    solver = solver_for(max_time)
-    code = solver.Solve(m)
-    if code not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        base.method, base.status = "cpsat", "unknown"
-        base.cpu_time = time.process_time() - cpu0
-        return base
-    status = "optimal" if code == cp_model.OPTIMAL else "feasible"
-    best = int(solver.Value(mk))
-    lb = max(bounds["best"], int(solver.BestObjectiveBound()))
-    values = {n: int(solver.Value(s[n])) for n in kind}
-    chosen = ({n: next(r for r in cand[n] if solver.BooleanValue(x[n, r])) for n in kind}
-              if groups is None else None)
+    if proven:
+        status, best, lb = "optimal", base.makespan, base.makespan
+        values = {n: v.start for n, v in base.slots.items()}
+        chosen = ({n: v.resource for n, v in base.slots.items()} if groups is None else None)
+    else:
+        solver = solver_for(max_time)
+        code = solver.Solve(m)
+        if code not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            base.method, base.status = "cpsat", "unknown"
+            base.cpu_time = time.process_time() - cpu0
+            return base
+        status = "optimal" if code == cp_model.OPTIMAL else "feasible"
+        best = int(solver.Value(mk))
+        lb = max(bounds["best"], int(solver.BestObjectiveBound()))
+        values = {n: int(solver.Value(s[n])) for n in kind}
+        chosen = ({n: next(r for r in cand[n] if solver.BooleanValue(x[n, r])) for n in kind}
+                  if groups is None else None)
     if wait_pass:
         m.Add(mk <= best)
         m.ClearHints()
         for n in kind:
             m.AddHint(s[n], values[n])
-        m.Minimize(sum(h[n] - s[n] - d[n] for n in kind if kind[n] != OUTPUT))
+        # Droplets move only at boundaries where some operation starts: fewer such
+        # boundaries, fewer routing steps (a step costs its *latest* arrival).
+        step = {t: m.NewBoolVar(f"b{t}") for t in range(horizon + 1)}
+        for n in kind:
+            if kind[n] == DISPENSE:
+                continue
+            lo, hi = head[n], horizon - d[n] - tail[n]
+            at = {t: m.NewBoolVar(f"a{n}_{t}") for t in range(lo, hi + 1)}
+            m.AddExactlyOne(at.values())
+            m.Add(s[n] == sum(t * v for t, v in at.items()))
+            for t, v in at.items():
+                m.AddImplication(v, step[t])
+                m.AddHint(v, 1 if t == values[n] else 0)
+        m.Minimize(step_weight * sum(step.values())
+                   + sum(h[n] - s[n] - d[n] for n in kind if kind[n] != OUTPUT))
         solver2 = solver_for(max_time / 2)
         if solver2.Solve(m) in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             values = {n: int(solver2.Value(s[n])) for n in kind}
