@@ -23,7 +23,8 @@ import numpy as np
 
 from aco.result import PlanResult
 
-COLOURS = {"as": "tab:blue", "acs": "tab:green", "iaca": "tab:red", "exact": "k", "astar": "k"}
+COLOURS = {"as": "tab:blue", "acs": "tab:green", "iaca": "tab:red", "exact": "k", "astar": "k",
+           "robust": "tab:purple"}
 
 
 def _colour(name: str, i: int) -> str:
@@ -52,7 +53,7 @@ def plot_map(ax, grid: np.ndarray, paths: Mapping[str, list], title: str = "") -
     ax.set_title(title or "paths")
     # below the map, never over it: a legend inside would hide obstacles and path cells
     n = sum(1 for p in paths.values() if p) + (2 if first else 0)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=min(max(n, 1), 5),
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=min(max(n, 1), 6),
               fontsize=7, frameon=False)
 
 
