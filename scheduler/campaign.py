@@ -8,7 +8,9 @@ cap can stop it and its CPU time and peak memory are its own; the solution is ch
 independent validator (:mod:`dmfb.validate`) there, before its row is kept. Rows are appended
 to a JSON-lines file as tasks finish; a rerun skips the tasks that already have a row, so a
 killed campaign loses only the tasks in flight. A task that raises, runs past its cap or is
-killed is a row with that ``status``, never the end of the campaign.
+killed is a row with that ``status``, never the end of the campaign. On dask, a big task of
+several subproblems runs as pieces of whole subproblems (merged into the same row, see
+:func:`merge_parts`).
 
 >>> tasks = routing_tasks(["examples/entropy_fig1"], [("astar", {})], [0])
 >>> [(t.problem, t.solver, t.seed) for t in tasks]
@@ -26,6 +28,7 @@ import glob
 import hashlib
 import io
 import json
+import math
 import os
 import pickle
 import re
@@ -49,6 +52,7 @@ __all__ = [
     "Task",
     "batch",
     "comparable",
+    "dask_setup",
     "expand_problems",
     "load_campaign_file",
     "merge_parts",
@@ -474,6 +478,12 @@ def _preload() -> None:
             continue
 
 
+def dask_setup(worker=None) -> None:
+    """The hook of ``dask worker ADDR --preload scheduler.campaign``: warm up the routers
+    while the worker starts, not in its first task."""
+    _preload()
+
+
 def _die_with_parent() -> None:
     """Linux: the child gets SIGKILL when its worker dies (no orphan keeps a core busy)."""
     if sys.platform.startswith("linux"):
@@ -570,12 +580,25 @@ def run_task(task: Task, *, keep_solution: bool = False, cap_s: float | None = N
     return row
 
 
-def _units(task: Task, split: bool) -> list[tuple[list[int] | None, float]]:
-    """The pieces a task runs as: the whole task, or one per subproblem, with their costs."""
-    if not split or task.kind != "route" or task.payload.get("subs") is None \
-            or len(task.payload["subs"]) < 2:
+def _units(task: Task, piece: float | None) -> list[tuple[list[int] | None, float]]:
+    """The pieces a task runs as, with their costs: the whole task, or (when its estimated
+    cost exceeds ``piece``) contiguous groups of its subproblems of about that cost each."""
+    subs = task.payload.get("subs") if task.kind == "route" else None
+    if piece is None or not subs or len(subs) < 2 or task.cost <= piece:
         return [(None, task.cost)]
-    return [([k], c) for k, c in task.payload["subs"]]
+    k = min(len(subs), math.ceil(task.cost / piece))
+    share = task.cost / k
+    out: list[tuple[list[int] | None, float]] = []
+    group: list[int] = []
+    acc = 0.0
+    for n, (index, cost) in enumerate(subs):
+        group.append(index)
+        acc += cost
+        left = len(subs) - n - 1
+        if (acc >= share and len(out) < k - 1 and left) or not left:
+            out.append((group, acc))
+            group, acc = [], 0.0
+    return out
 
 
 def _base_row(task: Task) -> dict:
@@ -753,10 +776,10 @@ def run_campaign(
       in ``retry`` run again);
     * ``solutions``: a folder to write each task's solution JSON into;
     * ``on_row(row)``: called with each new row as it arrives;
-    * ``split``: on dask, run each subproblem of a multi-subproblem task as its own piece
-      (default), so that one big assay does not hold up the end of a campaign; the row is
-      the same (the routers treat subproblems independently), with ``cpu_s``/``wall_s`` the
-      sum over the pieces and ``cap_s`` applying per piece.
+    * ``split``: on dask, run a task that would hold up the end of the campaign (an assay of
+      many subproblems) as several pieces of whole subproblems (default); the row is the
+      same (the routers treat subproblems independently), with ``cpu_s``/``wall_s`` the sum
+      over the pieces and ``cap_s`` applying per piece.
 
     Ctrl-C cancels the tasks in flight and re-raises ``KeyboardInterrupt``; every finished
     row is already in ``output``.
@@ -857,8 +880,11 @@ def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
         by_key: dict[str, tuple[Task, int]] = {}
         parts: dict[str, list[dict | None]] = {}
         futures = []
+        # a piece of about a quarter of a worker's fair share of the campaign: enough pieces
+        # to balance the tail, few enough that their overhead (fork, parse, merge) is noise
+        piece = sum(t.cost for t in todo) / (4 * max(1, n_workers)) if split else None
         for t in todo:
-            units = _units(t, split)
+            units = _units(t, piece)
             parts[t.id] = [None] * len(units)
             for j, (subs, cost) in enumerate(units):
                 key = f"dmfb-{t.id}" + ("" if subs is None else f"-{j}")

@@ -17,7 +17,7 @@ import pytest
 from scheduler import campaign as cp
 
 BIN = Path(sys.executable).parent
-PROBLEMS = ["examples/entropy_fig1"]
+PROBLEMS = ["examples/entropy_fig1", "examples/high_performance_fig5"]
 
 
 def _free_port() -> int:
@@ -54,16 +54,17 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         for _ in range(2):
             workers.append(subprocess.Popen(
                 [dask, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                 "--host", "127.0.0.1"], **quiet))
+                 "--host", "127.0.0.1", "--preload", "scheduler.campaign"], **quiet))
         procs += workers
         t0 = time.monotonic()
-        _wait_for_workers(address, 2)
-        print(f"workers up after {time.monotonic() - t0:.1f} s")
         out = tmp_path / "rows.jsonl"
-        cmd = [str(BIN / "dmfb"), "batch", *PROBLEMS, "-s", "astar,iaca", "--seeds", "0-2",
+        cmd = [str(BIN / "dmfb"), "batch", *PROBLEMS, "-s", "astar,iaca", "--seeds", "0-3",
                "--time-limit", "0.5", "--scheduler", address, "-o", str(out)]
+        time.sleep(0.5)  # the scheduler's port is open (the client also retries)
         batch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         procs.append(batch)
+        _wait_for_workers(address, 2)  # both work before the kill
+        print(f"workers up after {time.monotonic() - t0:.1f} s")
         deadline = time.monotonic() + 60
         while len(_rows(out)) < 2 and batch.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)
@@ -76,7 +77,7 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         print(f"done after {time.monotonic() - t0:.1f} s")
         assert batch.returncode in (0, 1), stderr
         rows = _rows(out)
-        expected = cp.routing_tasks(PROBLEMS, [("astar", {}), ("iaca", {})], [0, 1, 2],
+        expected = cp.routing_tasks(PROBLEMS, [("astar", {}), ("iaca", {})], [0, 1, 2, 3],
                                     time_limit=0.5)
         assert len(before) < len(expected), "the campaign ended before the kill"
         ids = [r["task"] for r in rows]
@@ -85,7 +86,7 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         assert all(r["status"] in ("ok", "unrouted") for r in rows), [r["reason"] for r in rows]
         # after the kill (and one result already on its way) only the live worker works
         assert len({r["worker"] for r in rows[len(before) + 1:]}) == 1
-        assert "6 rows" in stdout
+        assert "16 rows" in stdout
     finally:
         for p in reversed(procs):
             if p.poll() is None:
