@@ -5,7 +5,10 @@ Runs the campaign ``PROBLEMS x SOLVERS x SEEDS`` twice through :mod:`scheduler.c
 child exactly as on a worker) and on an embedded ``LocalCluster`` of ``--workers N`` processes
 (cluster start-up included in the time). It prints both wall times, their ratio, the summed
 task CPU seconds, whether every row agrees (all but the measured keys: CPU, wall, memory,
-worker), the load average before, between and after, and the machine.
+worker), the load average before, between and after, and the machine. "Cores busy" is the
+tasks' CPU seconds over the wall time: on a machine shared with other users' sessions (Linux
+shares CPU fairly between sessions, not processes, when autogroup is on) it shows what share
+the campaign actually got.
 
 Usage::
 
@@ -74,9 +77,11 @@ def main() -> None:
             runs[mode] = {"wall_s": round(wall, 2), "workers": res.workers,
                           "task_cpu_s": round(sum(r["cpu_s"] or 0 for r in res.rows), 2),
                           "task_wall_s": round(sum(r["wall_s"] or 0 for r in res.rows), 2),
+                          "cores_busy": round(sum(r["cpu_s"] or 0 for r in res.rows) / wall, 2),
                           "statuses": _counts(res.rows), "rows": res.rows}
             loads[f"after {mode}"] = machine()["load"]
-            print(f"{mode}: {wall:.1f} s wall, {runs[mode]['task_cpu_s']:.1f} task CPU s, "
+            print(f"{mode}: {wall:.1f} s wall, {runs[mode]['task_cpu_s']:.1f} task CPU s "
+                  f"({runs[mode]['cores_busy']:.2f} cores busy on average), "
                   f"{res.workers} worker(s), statuses {runs[mode]['statuses']}, "
                   f"load {loads[f'after {mode}']}")
     seq, par = runs["sequential"], runs["parallel"]

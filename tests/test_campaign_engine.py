@@ -143,3 +143,21 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
     assert len(err) == 1 and "no_such_problem_x" in err[0]
     assert main(["batch", PROBLEM, "--seeds", "a", "-o", str(tmp_path / "r.jsonl")]) == 2
     assert not (tmp_path / "r.jsonl").exists()
+
+
+def test_progress_bar_on_a_terminal_only():
+    import io
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        bar = cp._Progress(3, 2, stream)
+        for status in ("ok", "error", "unrouted"):
+            bar({"status": status})
+    assert pipe.getvalue() == ""
+    text = tty.getvalue()
+    assert "1/3 done, 2 running, 0 failed" in text and "2/3 done, 1 running, 1 failed" in text
+    assert "3/3 done, 0 running, 1 failed" in text and "ETA" in text and text.endswith("\n")
