@@ -118,6 +118,11 @@ def _cells(arch: Architecture) -> dict[str, Cell]:
     return out
 
 
+def _gap(a, b) -> int:
+    """The Chebyshev distance between the nearest cells of two rectangles."""
+    return max(max(0, b.x1 - a.x2, a.x1 - b.x2), max(0, b.y1 - a.y2, a.y1 - b.y2))
+
+
 def _dist(a: Cell, b: Cell) -> int:
     return abs(a[0] - b[0]) + abs(a[1] - b[1])
 
@@ -235,15 +240,24 @@ def _groups(arch: Architecture, cand: dict[str, list[str]]) -> dict[str, tuple[s
 
 
 def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str, int],
-         cand: dict[str, list[str]]) -> dict[str, str]:
+         cand: dict[str, list[str]], crowd: int = 0) -> dict[str, str]:
     """Bind each operation to one of its resources, given start and hold times.
 
     Greedy interval colouring by start time (never fails when no more operations overlap
     than a class has resources): a site operation prefers the site its producer leaves
     as it starts, then the free site nearest its producers; a dispense prefers the
-    reservoir nearest its consumer's site.
+    reservoir nearest its consumer's site. ``crowd`` adds that many cells of distance for
+    each busy site whose segregation ring touches the candidate's (keeps lanes open).
     """
     cells = _cells(arch)
+    rects = {t.name: t.rect for t in arch.sites}
+
+    def busy_near(r: str, a: int, b: int) -> int:
+        if r not in rects or not crowd:
+            return 0
+        return sum(1 for q, ivs in last.items() if q != r and q in rects
+                   and _gap(rects[q], rects[r]) <= 2
+                   and any(a2 < b and a < b2 for a2, b2, _ in ivs))
     kind = {op.id: op.kind for op in assay.ops()}
     topo = {op.id: i for i, op in enumerate(assay.topological())}
     chosen: dict[str, str] = {}
@@ -277,7 +291,8 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
                          for r0 in [cand[n][0]]]
                 held = {chosen[p] for p in inner if hold[p] == a}
             r = min(opts, key=lambda r: (0 if r in held else 1,
-                                         sum(_dist(c, cells[r]) for c in near),
+                                         sum(_dist(c, cells[r]) for c in near)
+                                         + crowd * busy_near(r, a, b),
                                          cand[n].index(r)))
             chosen[n] = r
             last[r].append((a, b, n))
@@ -286,7 +301,7 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
 
 def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
                    workers: int = 1, seed: int = 0, wait_pass: bool = True,
-                   step_weight: int = 10) -> Schedule:
+                   step_weight: int = 10, crowd: int = 0) -> Schedule:
     """The CP-SAT schedule of minimum makespan (``optimal`` when proven), then bound.
 
     Identical resources (the sites of one kind, the reservoirs of one fluid, the output
@@ -410,7 +425,7 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
     holds = {n: values[n] + 1 if kind[n] == OUTPUT else max(values[c] for c in
                                                              assay.children(n)) for n in kind}
     if chosen is None:
-        chosen = bind(assay, arch, values, holds, cand)
+        chosen = bind(assay, arch, values, holds, cand, crowd)
     slots = {n: Slot(n, values[n], values[n] + d[n], holds[n], chosen[n]) for n in kind}
     bounds["cpsat"] = lb
     return Schedule(assay.name, arch.name, slots, method="cpsat", status=status,
