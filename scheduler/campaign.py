@@ -35,6 +35,7 @@ import re
 import select
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -866,8 +867,16 @@ def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
         n = workers if workers is not None else _default_workers()
         if n < 1:
             raise InputError(f"--workers must be a positive number, not {n}")
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.CRITICAL)
+        # The workers ignore Ctrl-C (they inherit the ignored SIGINT across spawn): this
+        # process cancels their tasks and closes them, without a traceback from each.
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, old)
         client = Client(cluster)
     else:
         try:
@@ -913,7 +922,8 @@ def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
             del parts[t.id]
             keep(row)
     except KeyboardInterrupt:
-        client.cancel(futures)
+        if cluster is None:  # a shared cluster: stop our queued tasks there (ours just closes)
+            client.cancel(futures)
         raise
     finally:
         client.close()
