@@ -110,9 +110,14 @@ def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
     assay.check(arch)
     cpu: dict[str, float] = {"schedule": 0.0, "place": 0.0, "route": 0.0}
     # Aligning transfers on fewer boundaries saves routing cycles but crowds some steps;
-    # when a step cannot be routed, the list schedule is taken (same makespan where the
-    # bounds prove it optimal), then the CP-SAT schedule without the alignment.
-    for weight in (10, None, 0):
+    # when a step cannot be routed, the list schedule is taken if it is as short, then the
+    # CP-SAT schedule without the alignment, then the list schedule in any case.
+    tries: list[int | None] = [10, 0, None]
+    first: Schedule | None = None
+    k = 0
+    while k < len(tries):
+        weight = tries[k]
+        k += 1
         c0 = time.process_time()
         if scheduler == "cpsat" and weight is not None:
             sched = cpsat_schedule(assay, arch, max_time=max_time, seed=seed,
@@ -137,6 +142,10 @@ def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
         cpu["route"] += c3 - c2
         if all(ss.routed for ss in sols) or scheduler != "cpsat":
             break
+        if first is None:
+            first = sched
+            if list_schedule(assay, arch).makespan <= sched.makespan:
+                tries = [10, None, 0]
     if scheduler == "cpsat":
         sched.method += f" (step weight {weight})" if weight is not None else " (fallback)"
     problem = Problem(name, arch.width, arch.height, tuple(subs),
