@@ -162,3 +162,20 @@ def test_cli_synth_bad_input(capsys):
     assert main(["synth", "no_such_assay"]) == 2
     err = capsys.readouterr().err
     assert "error" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["ivd_4x4", "protein"])
+def test_list_schedules_of_the_big_assays_are_legal(name):
+    from dmfb.flowcheck import _check_schedule
+    from scheduler.synthesis import routing_steps
+
+    a = load_assay(name)
+    arch = load_architecture(a.arch)
+    s = list_schedule(a, arch)
+    assert _check_schedule(a, arch, s) == []
+    assert s.makespan >= lower_bounds(a, arch)["best"] == s.lower_bound
+    steps = routing_steps(a, arch, s)
+    # Every consumer's inputs are moved in exactly one step, at its start.
+    moved = sorted(net.name for _, sub in steps for net in sub.nets
+                   if net.name.startswith("to_"))
+    assert moved == sorted(f"to_{op.id}" for op in a.ops() if op.kind != "DISPENSE")
