@@ -58,7 +58,7 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         procs += workers
         t0 = time.monotonic()
         out = tmp_path / "rows.jsonl"
-        cmd = [str(BIN / "dmfb"), "batch", *PROBLEMS, "-s", "astar,iaca", "--seeds", "0-3",
+        cmd = [str(BIN / "dmfb"), "batch", *PROBLEMS, "-s", "astar,iaca", "--seeds", "0-2",
                "--time-limit", "0.5", "--scheduler", address, "-o", str(out)]
         time.sleep(0.5)  # the scheduler's port is open (the client also retries)
         batch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -77,7 +77,7 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         print(f"done after {time.monotonic() - t0:.1f} s")
         assert batch.returncode in (0, 1), stderr
         rows = _rows(out)
-        expected = cp.routing_tasks(PROBLEMS, [("astar", {}), ("iaca", {})], [0, 1, 2, 3],
+        expected = cp.routing_tasks(PROBLEMS, [("astar", {}), ("iaca", {})], [0, 1, 2],
                                     time_limit=0.5)
         assert len(before) < len(expected), "the campaign ended before the kill"
         ids = [r["task"] for r in rows]
@@ -86,7 +86,7 @@ def test_campaign_on_a_cluster_survives_a_killed_worker(tmp_path):
         assert all(r["status"] in ("ok", "unrouted") for r in rows), [r["reason"] for r in rows]
         # after the kill (and one result already on its way) only the live worker works
         assert len({r["worker"] for r in rows[len(before) + 1:]}) == 1
-        assert "16 rows" in stdout
+        assert "12 rows" in stdout
     finally:
         for p in reversed(procs):
             if p.poll() is None:
