@@ -161,3 +161,20 @@ def test_progress_bar_on_a_terminal_only():
     text = tty.getvalue()
     assert "1/3 done, 2 running, 0 failed" in text and "2/3 done, 1 running, 1 failed" in text
     assert "3/3 done, 0 running, 1 failed" in text and "ETA" in text and text.endswith("\n")
+
+
+def test_campaign_file_names_problems_solvers_and_seeds(tmp_path):
+    from dmfb.errors import InputError
+
+    f = tmp_path / "c.toml"
+    f.write_text('problems = ["examples"]\nseeds = [0, 1, 2]\ncap = 60\n'
+                 '[[solvers]]\nname = "astar"\n'
+                 '[[solvers]]\nname = "iaca"\nlabel = "iaca-8"\nparams = { ants = 8 }\n')
+    tasks, opts = cp.load_campaign_file(f)
+    assert len(tasks) == 2 * 2 * 3 and opts == {"cap_s": 60}
+    assert {t.label for t in tasks} == {"astar", "iaca-8"}
+    assert {t.problem for t in tasks} == {"examples/entropy_fig1", "examples/high_performance_fig5"}
+    assert len({t.id for t in tasks}) == len(tasks)
+    f.write_text('problems = ["examples"]\nsolver = "astar"\n')
+    with pytest.raises(InputError, match="unknown key 'solver'"):
+        cp.load_campaign_file(f)
