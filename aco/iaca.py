@@ -11,7 +11,8 @@ Two presets (``preset=``): ``"paper"`` (:meth:`IACA.paper`) is the algorithm exa
 with section 5's settings, for Table 1; ``"robust"`` (the default) is the best configuration
 of ``benchmarks/aco_robustness.py``: ``direction="field"``, ``turn_mode="circular"``,
 ``deposit="iteration_best"``, ``beta=8``, ``tau_ratio=0.1``, ``local_search=True`` with
-``ls_ants=5`` and ``patience=30``. Parameters passed explicitly override the preset's values.
+``ls_ants=5``, ``lookahead=10`` and ``patience=30``. Parameters passed explicitly override
+the preset's values.
 
 Choices where the paper is silent or ambiguous (each is a constructor option):
 
@@ -72,12 +73,13 @@ PAPER = dict(
     turn_mode="paper", direction="paper", pheromone="edge", tau0=1.0, deposit="all",
     tau_ratio=0.01, tau_limits=None, corner_cutting=False, connectivity=8, trap="backtrack",
     max_steps="auto", prune=False, patience=None, local_search=False, ls_ants=1,
+    lookahead=0, lookahead_power=2.0,
 )
 """IACA exactly as printed (section 5's settings, eq. (7) as printed), for Table 1."""
 
 ROBUST = dict(
     PAPER, turn_mode="circular", direction="field", deposit="iteration_best", beta=8.0,
-    local_search=True, ls_ants=5, patience=30, tau_ratio=0.1,
+    local_search=True, ls_ants=5, patience=30, tau_ratio=0.1, lookahead=10,
 )
 """The best configuration of ``benchmarks/aco_robustness.py`` (see docs/aco.md)."""
 
@@ -93,7 +95,8 @@ class IACA(AntPlanner):
     ``x``, ``y`` (eq. (9)); and the options documented in the module docstring:
     ``turn_mode``, ``direction``, ``pheromone``, ``tau0``, ``deposit``, ``tau_ratio``,
     ``tau_limits``, ``corner_cutting``, ``connectivity``, ``trap``, ``max_steps``, ``prune``,
-    ``patience``, ``local_search``, ``ls_ants``. See :data:`PRESETS`.
+    ``patience``, ``local_search``, ``ls_ants``, ``lookahead``, ``lookahead_power``. See
+    :data:`PRESETS`.
     """
 
     name = "iaca"
@@ -127,6 +130,8 @@ class IACA(AntPlanner):
         patience: int | None | str = "preset",
         local_search: bool | None = None,
         ls_ants: int | None = None,
+        lookahead: int | None = None,
+        lookahead_power: float | None = None,
     ):
         if preset not in PRESETS:
             raise ValueError(f"preset must be one of {tuple(PRESETS)}, not {preset!r}")
@@ -169,6 +174,10 @@ class IACA(AntPlanner):
         if int(p["ls_ants"]) < 1:
             raise ValueError("ls_ants must be a positive integer")
         self.ls_ants = int(p["ls_ants"])
+        if int(p["lookahead"]) < 0 or float(p["lookahead_power"]) < 0:
+            raise ValueError("lookahead and lookahead_power must be >= 0")
+        self.lookahead = int(p["lookahead"])
+        self.lookahead_power = float(p["lookahead_power"])
         self._rays = None
         self._ls_cache: dict = {}
 
@@ -186,13 +195,11 @@ class IACA(AntPlanner):
         """With ``local_search``, the iteration-best path straightened (:mod:`aco.localsearch`)."""
         if not self.local_search:
             return None
-        if self._rays is None or self._rays[0] is not env:
-            self._rays = (env, rays(env))
-            self._ls_cache = {}
+        ray = self._ray_table(env)
         key = cells.tobytes()
         hit = self._ls_cache.get(key)
         if hit is None:
-            hit = straighten(cells.tolist(), env, self._rays[1], self.x, self.y)
+            hit = straighten(cells.tolist(), env, ray, self.x, self.y)
             if len(self._ls_cache) > 4096:
                 self._ls_cache.clear()
             self._ls_cache[key] = hit
@@ -221,7 +228,19 @@ class IACA(AntPlanner):
         gamma = turning_term(np.arange(9)[:, None], labels[None, :], self.turn_mode)  # (9, 8)
         eta = phi[:, None, :] + gamma[None, :, :]
         eta = np.where((env.nbr < env.n_cells)[:, None, :], eta, 0.0) ** self.beta
+        if self.lookahead:
+            # the straight run a move opens: an ant that enters a long free lane can follow
+            # it without turning, so such moves are favoured (up to ``lookahead`` cells)
+            run = np.minimum(self._ray_table(env).T, self.lookahead) / self.lookahead
+            eta *= ((1.0 + run) ** self.lookahead_power)[:, None, :]
         return eta.reshape(env.n_cells * 9, 8)
+
+    def _ray_table(self, env: Environment) -> np.ndarray:
+        """:func:`aco.localsearch.rays` for ``env`` (computed once per map and run)."""
+        if self._rays is None or self._rays[0] is not env:
+            self._rays = (env, rays(env))
+            self._ls_cache = {}
+        return self._rays[1]
 
     def _initial_tau(self, env: Environment) -> np.ndarray:
         if self.pheromone == "cell":

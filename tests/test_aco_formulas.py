@@ -135,7 +135,7 @@ def test_iaca_finds_the_straight_line_on_an_empty_map():
 )
 def test_iaca_direction_variants_by_hand(direction, phi):
     env = environment(np.zeros((3, 3), dtype=bool))
-    eta = IACA(beta=1.0, direction=direction)._heuristic(env)
+    eta = IACA.paper(beta=1.0, direction=direction)._heuristic(env)
     # row cell 0 * 9 + label 0 (first step: gamma = 1), move k = 2 (east)
     assert eta[0, 2] == pytest.approx(phi + 1.0)
     # "progress": straight at the goal (diagonal SE) scores 1, the first step gamma 1 on top
