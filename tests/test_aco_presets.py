@@ -141,3 +141,14 @@ def test_cli_preset_patience_json(capsys):
     data = json.loads(capsys.readouterr().out)
     assert rc == 0 and data["preset"] == "paper" and data["params"]["direction"] == "paper"
     assert data["stop_reason"] == "n_iterations" and data["iterations"] == 3
+
+
+def test_lookahead_multiplies_eta_by_the_straight_run():
+    grid = np.zeros((3, 6), dtype=bool)
+    env = environment(grid)
+    plain = IACA(lookahead=0)._heuristic(env).reshape(env.n_cells, 9, 8)
+    ahead = IACA(lookahead=10)._heuristic(env).reshape(env.n_cells, 9, 8)
+    i = env.flat((1, 0))
+    # from (1, 0): 5 free cells east (move 2), 1 north (move 0); by hand (1 + run / 10) ** 2
+    assert ahead[i, 0, 2] / plain[i, 0, 2] == pytest.approx(1.5**2)
+    assert ahead[i, 0, 0] / plain[i, 0, 0] == pytest.approx(1.1**2)
