@@ -16,6 +16,12 @@ Usage::
     python benchmarks/cpsat_optimum.py --only assays
     python benchmarks/cpsat_optimum.py --only suite1/test_48_48_1 --cells-limit 0
     python benchmarks/cpsat_optimum.py --table            # the tables of the JSON again
+    python benchmarks/cpsat_optimum.py --repair suite1/test_24_24_4 --repair-start 52
+
+``--repair NAME``: the exact LNS repair (:func:`scheduler.cpsat.repair_result`) on a legal start
+(CP-SAT's first solution with every droplet parked by ``--repair-start``), freeing the latest
+droplet and its nearest (by source) in neighbourhoods of 2, 4, 6 and 8 droplets, three rounds
+each, each round from the previous result; writes ``cpsat_repair.{json,md}``.
 
 Writes (merging with the records of other benchmarks) ``benchmarks/results/cpsat_optimum.json``:
 ``{"runs": {name: {"machine", "settings", "peak_rss_mb", "wall", "subproblems": [{"index",
@@ -208,6 +214,62 @@ def tables(runs: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def repair_bench(name: str, start_t: int, limit: float, seed: int) -> list[dict]:
+    """Rows of the repair benchmark (see the module docstring)."""
+    import numpy as np
+
+    from dmfb.model import DropletRoute
+    from dmfb.validate import validate_subproblem
+    from scheduler.cpsat import _Clock, _solve_at, repair_result
+    from scheduler.view import TimeExpandedView
+
+    problem = load_problem(name)
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    first = _solve_at(view, start_t, _Clock(600, None), 1, seed, None)
+    if first.routes is None:
+        raise SystemExit(f"no legal start with T <= {start_t}: {first.log}")
+    routes = first.routes
+    src = np.array([d.source for d in view.droplets])
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k in (2, 4, 6, 8):
+        for _ in range(3):
+            arr = {d: len(r) - 1 for d, r in routes.items()}
+            anchor = max(arr, key=arr.get)
+            near = np.abs(src - src[anchor]).sum(axis=1) + rng.random(len(src))
+            free = sorted(np.argsort(near)[:k].tolist())
+            wall = time.perf_counter()
+            got = repair_result(problem, sub, routes, free, time_limit=limit, seed=seed, view=view)
+            wall = time.perf_counter() - wall
+            new = got.routes or routes
+            legal = not validate_subproblem(
+                problem,
+                sub,
+                [
+                    DropletRoute(o.net.name, o.source, o.sink, new[d])
+                    for d, o in enumerate(view.droplets)
+                ],
+            )
+            before = (max(arr[d] for d in free), sum(arr[d] for d in free))
+            after = (max(len(new[d]) - 1 for d in free), sum(len(new[d]) - 1 for d in free))
+            rows.append(
+                {
+                    "freed": k,
+                    "states": got.states,
+                    "status": got.status,
+                    "work": round(got.work, 3),
+                    "wall": round(wall, 2),
+                    "before": before,
+                    "after": after,
+                    "valid": legal,
+                }
+            )
+            print(rows[-1], flush=True)
+            routes = new
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print the tables; write the JSON and the markdown."""
     argv = sys.argv[1:] if argv is None else argv
@@ -234,9 +296,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-o", "--output", default=str(OUT))
     ap.add_argument("--table", action="store_true", help="print the tables of the JSON; no run")
     ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--repair", metavar="NAME", help="the exact-repair benchmark on NAME")
+    ap.add_argument("--repair-start", type=int, default=52, help="T of the legal start")
+    ap.add_argument("--repair-limit", type=float, default=2.0, help="det s per repair")
     args = ap.parse_args(argv)
     if args.child:
         return child(args.child, args)
+    if args.repair:
+        head = f"# CP-SAT repair on {args.repair}; seed {args.seed}; {machine()}"
+        print(head, flush=True)
+        rows = repair_bench(args.repair, args.repair_start, args.repair_limit, args.seed)
+        md = [
+            head,
+            "",
+            "| freed droplets | states | status | det s | wall s | (latest, sum) before -> after "
+            "| valid |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        md += [
+            f"| {r['freed']} | {r['states']} | {r['status']} | {r['work']:.2f} | {r['wall']:.2f} | "
+            f"{tuple(r['before'])} -> {tuple(r['after'])} | {r['valid']} |"
+            for r in rows
+        ]
+        out = Path(args.output).with_name("cpsat_repair")
+        atomic_write_text(out.with_suffix(".json"), json.dumps({"machine": head, "rows": rows}))
+        atomic_write_text(out.with_suffix(".md"), "\n".join(md) + "\n")
+        print("\n".join(md[2:]))
+        return 0
 
     path = Path(args.output)
     data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
