@@ -67,7 +67,8 @@ class LNSSolver:
     """The prioritised ``scheduler``'s solution, improved by large-neighbourhood search.
 
     * ``time_limit``: the work budget per subproblem in reference seconds (None: the
-      scheduler's ``time_limit``); ``initial_share`` of it at most goes to the first solution;
+      scheduler's ``time_limit``); the first solution may take all of it, but the scheduler's
+      post-pass stops at ``initial_share`` of it;
     * ``wall_cap``: a wall-clock safety net in seconds (None: off), reported when it fires;
     * ``seed``: for the neighbourhood choices and the re-insertion orders;
     * ``max_size``: the most nets freed at once (the size adapts between 2 and this);
@@ -154,7 +155,9 @@ class LNSSolver:
         # On a small chip the exact stage is the better use of the budget: the first solution
         # only needs to give it a hint.
         share = min(self.initial_share, 0.25) if small and self.exact_share else self.initial_share
-        first = self.scheduler.solve(problem, sub, budget=budget.until(share))
+        # The first solution may take the whole budget (feasibility first); the scheduler's
+        # post-pass stops at ``share`` of it, and the rest goes to the stages below.
+        first = self.scheduler.solve(problem, sub, budget=budget, post_until=share)
         if first.status == "infeasible":
             return first
         deadline = view.horizon

@@ -548,11 +548,13 @@ class PrioritizedScheduler:
         deadline: int | None = None,
         budget: Budget | None = None,
         horizon: int | None = None,
+        post_until: float | None = None,
     ) -> SubproblemSolution:
         """Route every net of ``sub`` by ``deadline``, which defaults to (and is capped at)
         the view's horizon: the timing constraint, or ``4 * (width + height)`` cycles where
         that is looser (``horizon`` overrides it). ``budget``: the work budget to draw on
-        (None: ``time_limit``)."""
+        (None: ``time_limit``); ``post_until``: the post-pass stops once this share of it is
+        spent (the first solution may use all of it)."""
         view = TimeExpandedView(problem, sub, horizon=horizon)
         if budget is None:
             budget = Budget(_seconds(self.time_limit, view), self.wall_cap)
@@ -566,7 +568,7 @@ class PrioritizedScheduler:
             out.status = "infeasible"
             out.reason = reason or "a droplet cannot reach its sink"
             return out
-        best, reason = self._solve_view(problem, sub, view, deadline, out.bound)
+        best, reason = self._solve_view(problem, sub, view, deadline, out.bound, post_until)
         out.work = budget.spent / WORK_PER_SECOND
         if best is None:
             out.reason = reason or "no route found"
@@ -577,7 +579,13 @@ class PrioritizedScheduler:
         return out
 
     def _solve_view(
-        self, problem: Problem, sub: Subproblem, view: TimeExpandedView, deadline: int, bound: int
+        self,
+        problem: Problem,
+        sub: Subproblem,
+        view: TimeExpandedView,
+        deadline: int,
+        bound: int,
+        post_until: float | None = None,
     ) -> tuple[dict[int, list[Cell]] | None, str]:
         """Forward search, then (where it applies) the reversed one, then the post-pass."""
         budget = self._budget
@@ -611,6 +619,7 @@ class PrioritizedScheduler:
                     )
             self._budget = budget
             if best is not None and self.post_pass:
+                self._budget = budget if post_until is None else budget.until(post_until)
                 best, order = self._improve(view, units, order, best, rng, rview, bound)
         except OutOfBudget as exc:
             if best is None:
