@@ -110,6 +110,16 @@ def test_step_keys_slider_and_zone_toggle_drive_the_page(page):
     document.body.appendChild(marks);
     var s = document.getElementById("slider"); s.value = 6;
     s.dispatchEvent(new Event("input"));
+    document.getElementById("droplet-0").dispatchEvent(new MouseEvent("mouseenter"));
+    var hover = document.createElement("pre"); hover.id = "hover";
+    hover.textContent = document.getElementById("info").textContent;
+    document.body.appendChild(hover);
+    key("PageDown");
+    var after = document.createElement("pre"); after.id = "after-pagedown";
+    after.textContent = document.getElementById("chip").getAttribute("data-subproblem") + " " +
+      document.getElementById("chip").getAttribute("data-cycle");
+    document.body.appendChild(after);
+    key("PageUp");
     </script></body>"""
     (d / "keys.html").write_text(html.replace("</body>", script))
     out = _chromium(["--dump-dom", f"file://{d / 'keys.html'}#sub=1&t=0"], d / "pk")
@@ -117,7 +127,14 @@ def test_step_keys_slider_and_zone_toggle_drive_the_page(page):
     after_keys = sorted((n, int(x), int(y)) for n, x, y in
                         (m.split(",") for m in marks.split(";")))
     assert after_keys == _expected(solution, 1, 2)
-    assert _seen(out.stdout) == _expected(solution, 1, 6)  # after the slider
+    assert _seen(out.stdout) == _expected(solution, 1, 6)  # after the slider (and PageUp)
+    hover = re.search(r'<pre id="hover">([^<]*)</pre>', out.stdout).group(1)
+    d0 = solution.subproblems[0].droplets[0]
+    x, y = d0.at(6)
+    assert f"net {d0.net}" in hover and f"at ({x},{y}) in cycle 6" in hover
+    assert f"arrival cycle {d0.arrival}" in hover
+    # PageDown: subproblem 2 (one net, arrival 8), same cycle
+    assert re.search(r'<pre id="after-pagedown">2 6</pre>', out.stdout)
     assert re.search(r'<g id="zones-layer"( class="")?>', out.stdout)  # z turned the zones on
 
 
