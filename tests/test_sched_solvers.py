@@ -74,7 +74,7 @@ _BUSY = "import time\nt = time.time()\nwhile time.time() - t < 60: pass\n"
 def test_same_seed_same_bytes_under_load(name):
     """Budgets count work, not seconds: a busy second process changes nothing."""
     cases = [("in-vitro_2", [1, 2]), ("suite1/test_12_12_1", None)]
-    limit = 1.0 if name != "cpsat" else 2.0
+    limit = 0.5 if name != "cpsat" else 1.0
 
     def run() -> list[str]:
         out = []
