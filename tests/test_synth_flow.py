@@ -117,7 +117,8 @@ def test_replay_moves_splits_merges_and_flags():
 def test_end_to_end_flow_is_valid_and_checker_catches_tampering(name):
     a = load_assay(name)
     arch = load_architecture(a.arch)
-    r = synthesize(a, arch, router="astar")
+    # The list schedule is optimal on both (its bound proves it) and fast to route.
+    r = synthesize(a, arch, scheduler="list", router="astar")
     assert r.violations == []
     assert r.schedule.makespan == r.schedule.lower_bound
     assert r.routing_cycles == sum(s.latest_arrival for s in r.solution.subproblems)

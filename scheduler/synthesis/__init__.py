@@ -2,7 +2,8 @@
 
 >>> from dmfb.formats.bioassay_json import load_assay, load_architecture
 >>> from scheduler.synthesis import synthesize
->>> r = synthesize(load_assay("ivd_2x2"), load_architecture("ivd"), router="astar")
+>>> r = synthesize(load_assay("ivd_2x2"), load_architecture("ivd"), scheduler="list",
+...                router="astar")
 >>> r.schedule.makespan, r.schedule.status, r.violations
 (14, 'optimal', [])
 """
