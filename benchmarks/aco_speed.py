@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                     gaps.append(100 * (r.score / opt.score - 1))
                 else:
                     fails += 1
-            gap = f"{statistics.mean(gaps):.2f}" if gaps else "-"
+            gap = f"{round(statistics.mean(gaps), 2) + 0.0:.2f}" if gaps else "-"  # no "-0.00"
             if fails:
                 gap += f" ({fails} failed)"
             print(f"| {name} | {preset} | {statistics.mean(wall):.2f} "
