@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import time
 from dataclasses import replace
 
 import pytest
@@ -82,19 +85,24 @@ def test_resume_reruns_only_the_missing_and_torn_rows(sequential, tmp_path):
     assert again.ran == 0 and len(out.read_text().splitlines()) == 4
 
 
-def test_failures_are_rows_with_their_status(tmp_path):
+def test_failures_are_rows_with_their_status(tmp_path, monkeypatch):
     [bad] = cp.routing_tasks([PROBLEM], [("astar", {"no_such_parameter": 1})], [0])
-    [slow] = cp.routing_tasks([PROBLEM], [("iaca", {})], [0], time_limit=30)
     rows = {}
     result = cp.run_campaign([bad], tmp_path / "a.jsonl", workers=0, progress=False)
     rows["error"] = result.rows[0]
-    rows["timeout"] = cp.run_task(slow, cap_s=0.05)
-    [big] = cp.routing_tasks(["suite1/test_48_48_1"], [("iaca", {})], [0], time_limit=30)
-    rows["memory"] = cp.run_task(big, memory_mb=40, cap_s=30)  # its view needs far more
+    [task] = cp.routing_tasks([PROBLEM], [("astar", {})], [0])
+    # the task's child is forked from this process, so these stand-ins run in it
+    monkeypatch.setattr(cp, "_route_row", lambda *a: time.sleep(30))
+    rows["timeout"] = cp.run_task(task, cap_s=0.2)
+    monkeypatch.setattr(cp, "_route_row", lambda *a: bytearray(4 << 30))
+    rows["memory"] = cp.run_task(task, memory_mb=2000, cap_s=30)
+    monkeypatch.setattr(cp, "_route_row", lambda *a: os.kill(os.getpid(), signal.SIGKILL))
+    rows["killed"] = cp.run_task(task, cap_s=30)
     for status, row in rows.items():
         assert row["status"] == status, row
         assert row["reason"]
     assert "no_such_parameter" in rows["error"]["reason"]
+    assert rows["timeout"]["wall_s"] < 10
 
 
 def test_split_parts_merge_into_the_whole_tasks_row(twice):
