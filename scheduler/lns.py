@@ -99,7 +99,7 @@ class LNSSolver:
         exact_time: float = 0.5,
         exact_share: float = 0.8,
         exact_cells: int = 5000,
-        polish: int = 8,
+        polish: int = 2,
         reaction: float = 0.2,
     ):
         if time_limit is not None and not time_limit > 0:
