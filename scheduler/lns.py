@@ -131,6 +131,8 @@ class LNSSolver:
         self.reaction = reaction
         self.name = f"{scheduler.router.name}+lns"
         self.stats: dict[str, int] = {}
+        self.first: SubproblemSolution | None = None
+        """The scheduler's solution the last ``solve`` started from."""
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
@@ -158,6 +160,7 @@ class LNSSolver:
         # The first solution may take the whole budget (feasibility first); the scheduler's
         # post-pass stops at ``share`` of it, and the rest goes to the stages below.
         first = self.scheduler.solve(problem, sub, budget=budget, post_until=share)
+        self.first = first
         if first.status == "infeasible":
             return first
         deadline = view.horizon

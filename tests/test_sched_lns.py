@@ -36,10 +36,10 @@ def _random_problem(seed: int, n: int = 7, nets: int = 5) -> Problem:
 def test_lns_is_valid_never_worse_and_above_the_exact_optimum(seed):
     p = _random_problem(seed)
     sub = p.subproblems[0]
-    # The stage starts from the scheduler run on initial_share (0.6) of its budget.
-    first = PrioritizedScheduler(AStarRouter(), time_limit=1.8).solve(p, sub)
-    lns = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=3.0, exact_share=0.0,
-                    exact_size=3).solve(p, sub)
+    solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=3.0, exact_share=0.0,
+                       exact_size=3)
+    lns = solver.solve(p, sub)
+    first = solver.first
     exact = CPSATSolver(time_limit=5.0).solve(p, sub)
     # CP-SAT proves the optimum on these small chips; a routing exists iff it says so.
     assert exact.status in ("optimal", "infeasible")
