@@ -1,0 +1,153 @@
+"""Scale table: Suite-I-like dense chips of N nets on N x N, N = 32 ... 192, default settings.
+
+``dense_chip(n, seed)`` draws a chip like the Suite I files: N nets on an N x N array, the
+sources on the boundary (every second cell), about 20 % of the cells in rectangular
+blockages, and the sinks on free cells, every pin at least two cells (Chebyshev) from every
+other, every sink reachable from its source. Each size is routed with the default solver
+(``scheduler.route(problem)``: the IACA router, LNS, the default budget) in a child process
+so that its peak memory can be read; the solution is validated before it counts.
+
+    python benchmarks/scale.py                      # N = 32 48 64 96 128 192
+    python benchmarks/scale.py --sizes 32 64 --router astar --seed 1
+
+Writes ``benchmarks/results/scale.{md,json}`` (the figures, seed and machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine  # noqa: E402
+
+from dmfb.model import Net, Problem, Rect, Subproblem  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+
+
+def _reach(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """4-connected flood fill from ``start`` over ``free`` cells."""
+    seen = np.zeros_like(free)
+    seen[start] = True
+    front = seen.copy()
+    while front.any():
+        nxt = np.zeros_like(front)
+        nxt[1:] |= front[:-1]
+        nxt[:-1] |= front[1:]
+        nxt[:, 1:] |= front[:, :-1]
+        nxt[:, :-1] |= front[:, 1:]
+        nxt &= free & ~seen
+        seen |= nxt
+        front = nxt
+    return seen
+
+
+def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
+    """A Suite-I-like chip: ``n`` nets on ``n`` x ``n``, sources on the boundary (module doc)."""
+    rng = np.random.default_rng(seed)
+    ring = ([(x, 0) for x in range(0, n, 2)] + [(x, n - 1) for x in range(0, n, 2)]
+            + [(0, y) for y in range(2, n - 2, 2)] + [(n - 1, y) for y in range(2, n - 2, 2)])
+    ring = sorted(set(ring))
+    sources = [ring[i] for i in rng.permutation(len(ring))[:n]]
+    grid = np.zeros((n, n), dtype=bool)
+    blocks: list[Rect] = []
+    tries = 0
+    while grid.mean() < blocked and tries < 20 * n:
+        tries += 1
+        w, h = int(rng.integers(2, max(3, n // 6))), int(rng.integers(2, max(3, n // 6)))
+        x, y = int(rng.integers(2, n - 2 - w)), int(rng.integers(2, n - 2 - h))
+        # Keep a free lane around every blockage so the chip stays one region.
+        if grid[max(0, x - 1): x + w + 1, max(0, y - 1): y + h + 1].any():
+            continue
+        grid[x: x + w, y: y + h] = True
+        blocks.append(Rect(x, y, x + w - 1, y + h - 1))
+    free = ~grid
+    pins = list(sources)
+    reach = _reach(free, sources[0])
+    sinks: list[tuple[int, int]] = []
+    cand = [(int(x), int(y)) for x, y in np.argwhere(free & reach)]
+    for k in rng.permutation(len(cand)):
+        c = cand[k]
+        if all(max(abs(c[0] - p[0]), abs(c[1] - p[1])) >= 2 for p in pins):
+            sinks.append(c)
+            pins.append(c)
+        if len(sinks) == n:
+            break
+    nets = tuple(Net(f"n{i}", (s,), t) for i, (s, t) in enumerate(zip(sources, sinks, strict=False)))
+    return Problem(f"dense_{n}_s{seed}", n, n, (Subproblem(1, tuple(blocks), nets),), 20 * n)
+
+
+def _child(n: int, seed: int, router: str) -> None:
+    """Route one chip and print its figures as JSON (run in a child process)."""
+    from dmfb.validate import ILLEGAL_RULES, validate
+    from scheduler import route
+
+    problem = dense_chip(n, seed)
+    t0 = time.perf_counter()
+    sol = route(problem, router=router, seed=seed)
+    wall = time.perf_counter() - t0
+    ss = sol.subproblems[0]
+    bad = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES] if ss.routed else []
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({
+        "n": n, "seed": seed, "router": router, "routed": ss.routed, "valid": not bad,
+        "T": ss.latest_arrival if ss.routed else None, "bound": ss.bound,
+        "gap": ss.gap, "wall_s": round(wall, 2), "work_s": round(ss.work, 2),
+        "peak_rss_mb": round(rss), "reason": ss.reason,
+    }))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Route each size in a child process; print and write the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[32, 48, 64, 96, 128, 192])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--router", default="iaca")
+    ap.add_argument("--out", default=str(HERE / "results" / "scale"))
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        _child(int(args.child[0]), int(args.child[1]), args.child[2])
+        return 0
+    head = f"seed {args.seed}, router {args.router}, default budget; {machine()}"
+    print(f"# {head}", flush=True)
+    rows = []
+    for n in args.sizes:
+        cmd = [sys.executable, __file__, "--child", str(n), str(args.seed), args.router]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            row = {"n": n, "routed": False, "reason": done.stderr.strip().splitlines()[-1:]}
+        else:
+            row = json.loads(done.stdout.strip().splitlines()[-1])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    lines = ["| N | routed | valid | T | lower bound | gap | wall s | work s | peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        gap = "-" if r.get("gap") is None else f"{100 * r['gap']:.1f}%"
+        lines.append(
+            f"| {r['n']} | {r.get('routed')} | {r.get('valid', '-')} | {r.get('T', '-')} | "
+            f"{r.get('bound', '-')} | {gap} | {r.get('wall_s', '-')} | {r.get('work_s', '-')} | "
+            f"{r.get('peak_rss_mb', '-')} |"
+        )
+    table = "\n".join(lines)
+    print(f"\n{head} (finished: {machine()})\n\n{table}")
+    from dmfb.io import atomic_write_text
+
+    out = Path(args.out)
+    atomic_write_text(out.with_suffix(".md"), f"{head}\n\n{table}\n")
+    atomic_write_text(out.with_suffix(".json"), json.dumps({"header": head, "rows": rows},
+                                                            indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
