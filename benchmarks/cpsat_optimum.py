@@ -204,7 +204,9 @@ def case_row(name: str, run: dict) -> str:
 
 
 def tables(runs: dict) -> str:
-    """The markdown tables of the records."""
+    """The markdown tables of the records this script wrote (older records in the JSON, of an
+    earlier version without memory figures, are left out)."""
+    runs = {n: r for n, r in runs.items() if "peak_rss_mb" in r or r.get("error")}
     out = ["Per benchmark file:", "", HEADER]
     out += [summary_row(name, run) for name, run in runs.items()]
     singles = {n: r for n, r in runs.items() if len(r["subproblems"]) == 1 or r.get("error")}
@@ -328,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     data = json.loads(path.read_text()) if path.exists() else {"runs": {}}
     if args.table:
         print(tables(data["runs"]), end="")
+        atomic_write_text(path.with_suffix(".md"), tables(data["runs"]))
         return 0
 
     names: list[str] = []
