@@ -991,6 +991,12 @@ class RepairResult:
     reason: str = ""
 
 
+def _global_key(routes: dict[int, Sequence[Cell]]) -> tuple[int, int, int]:
+    arr = [len(r) - 1 for r in routes.values()]
+    latest = max(arr)
+    return latest, arr.count(latest), sum(arr)
+
+
 def _repair_key(routes: dict[int, Sequence[Cell]], free: Sequence[int], objective: str):
     arr = [len(routes[d]) - 1 for d in free]
     return (max(arr), sum(arr)) if objective == "latest" else (sum(arr),)
@@ -1013,7 +1019,10 @@ def repair_result(
 
     ``"latest"``: feasibility models with the freed droplets' deadline one below the best
     found, until one is infeasible (the latest arrival is then proven) or the budget ends;
-    then, at that latest arrival, the sum of arrivals minimised (hinted with the best).
+    then, at that latest arrival, the sum of arrivals minimised (hinted with the best). The
+    answer is never worse than ``routes`` in the freed droplets' (latest, sum), nor in the
+    whole routing's (latest arrival, droplets at it, sum of arrivals); else ``routes`` is
+    returned unchanged.
     """
     if objective not in ("latest", "sum"):
         raise ValueError(f"objective must be 'latest' or 'sum', not {objective!r}")
@@ -1100,6 +1109,8 @@ def repair_result(
         best = current  # never worse than what came in (CP-SAT's answer should not be)
     out = dict(routes)
     out.update(best)
+    if _global_key(out) > _global_key(routes):
+        out = dict(routes)  # nor worse in (latest, droplets at the latest, sum) overall
     return RepairResult(out, status, bound, clock.spent, states, "; ".join(log))
 
 
