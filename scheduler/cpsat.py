@@ -70,8 +70,9 @@ STATUS_NAMES = {
 
 BUILD_COST = 5e-6
 """Deterministic seconds charged per modelled state (an occupancy variable) for building a
-model: about the wall time per state of the builder on the reference machine, so that
-``time_limit`` bounds the whole call, building included, without reading a clock."""
+model, so that ``time_limit`` also bounds the building without reading a clock. A rough
+figure: the builder measured about 20 microseconds of wall time per state on a quiet core of
+the reference machine (60-100 under load), so the charge is lower than the wall time."""
 
 SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
 """CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
