@@ -71,8 +71,8 @@ STATUS_NAMES = {
 BUILD_COST = 5e-6
 """Deterministic seconds charged per modelled state (an occupancy variable) for building a
 model, so that ``time_limit`` also bounds the building without reading a clock. A rough
-figure: the builder measured about 20 microseconds of wall time per state on a quiet core of
-the reference machine (60-100 under load), so the charge is lower than the wall time."""
+figure: the builder measured 65-100 microseconds of wall time per state under a load average
+of 6-10 on the 2-core reference VM (not measured quiet), so the charge is below the wall time."""
 
 SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
 """CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
