@@ -265,12 +265,18 @@ class LNSSolver:
             score = 0.0
             if new is not None:
                 new_key = _objective(view, new, deadline)
-                if new_key < key:
-                    score, stale = 3.0, 0
-                    self.stats["improved"] = self.stats.get("improved", 0) + 1
-                else:
-                    score, stale = 1.0, stale + 1
-                routes, key = new, new_key
+                if new_key <= key:
+                    if new_key < key:
+                        score, stale = 3.0, 0
+                        self.stats["improved"] = self.stats.get("improved", 0) + 1
+                    else:
+                        score, stale = 1.0, stale + 1
+                    routes, key = new, new_key
+                else:  # worse: put the old routes back
+                    for d in (d for d in new if new[d] is not routes[d]):
+                        res.release(d)
+                        res.reserve(d, routes[d])
+                    score, stale = 0.5, stale + 1
             else:
                 stale += 1
             weights[k] = (1 - self.reaction) * weights[k] + self.reaction * max(score, 0.1)

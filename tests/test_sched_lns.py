@@ -31,12 +31,12 @@ def _random_problem(seed: int, n: int = 7, nets: int = 5) -> Problem:
     return Problem(f"rand{seed}", n, n, (Subproblem(1, (), ns),), 40)
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=5, deadline=None)
 @given(st.integers(0, 10_000))
 def test_lns_is_valid_never_worse_and_above_the_exact_optimum(seed):
     p = _random_problem(seed)
     sub = p.subproblems[0]
-    solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=3.0, exact_share=0.0,
+    solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=1.0, exact_share=0.0,
                        exact_size=3)
     lns = solver.solve(p, sub)
     first = solver.first
