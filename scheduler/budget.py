@@ -37,9 +37,10 @@ droplets (every bundled benchmark)."""
 
 
 def default_seconds(width: int, height: int, droplets: int, base: float = DEFAULT_SECONDS) -> float:
-    """``base`` grown with (cells x droplets / 48^3) ** 0.8 past 48 x 48 x 48, so that a big
-    chip is not refused for being big (N nets on N x N: 24 s at 96, 47 s at 128, 125 s at 192)."""
-    return base * max(1.0, width * height * droplets / 48**3) ** 0.8
+    """``base`` grown linearly with cells x droplets past 48 x 48 x 48, so that a big chip is
+    not refused for being big (N nets on N x N: 36 s at 96, 85 s at 128, 288 s at 192; a
+    search that meets the lower bound stops long before)."""
+    return base * max(1.0, width * height * droplets / 48**3)
 
 
 class OutOfBudget(Exception):
