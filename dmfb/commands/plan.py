@@ -43,10 +43,8 @@ def _summary(r, exact, show_path: bool) -> str:
         )
     if exact is not None:
         gap = r.score - exact.score
-        lines.append(
-            f"  exact optimum: min score {exact.score:.3f} (gap {gap:+.3f}, "
-            f"{100 * gap / exact.score:+.1f}%)"
-        )
+        pct = f", {100 * gap / exact.score:+.1f}%" if exact.score > 0 else ""
+        lines.append(f"  exact optimum: min score {exact.score:.3f} (gap {gap:+.3f}{pct})")
     if show_path:
         lines.append("  path: " + " ".join(f"{a},{b}" for a, b in r.path))
     return "\n".join(lines)
