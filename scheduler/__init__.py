@@ -9,6 +9,7 @@ True
 from scheduler.api import ROUTERS, route, route_subproblem
 from scheduler.astar import AStarRouter, astar
 from scheduler.base import DropletRouter, Goal, SubproblemSolver
+from scheduler.campaign import batch
 from scheduler.lns import LNSSolver
 from scheduler.prioritized import PrioritizedScheduler
 from scheduler.solvers import SOLVERS, make_solver
@@ -26,6 +27,7 @@ __all__ = [
     "SubproblemSolver",
     "TimeExpandedView",
     "astar",
+    "batch",
     "make_solver",
     "route",
     "route_subproblem",
