@@ -76,3 +76,50 @@ def test_installed_command_runs(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "1 of 1 subproblems routed" in done.stdout and out.exists()
     assert "routing [" not in done.stderr  # no progress bar when stderr is not a terminal
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["-p", "seed=3"], ["'seed'", "--seed"]),
+        (["-p", "time_limit=1"], ["'time_limit'", "--time-limit"]),
+        (["-p", "nonsense=1"], ["'nonsense'", "valid:"]),
+        (["-p", "n_ants=-5"], ["n_ants"]),
+        (["-p", "n_ants=2.5"], ["'n_ants'", "int"]),
+        (["-p", "greedy_stop=maybe"], ["'greedy_stop'", "bool"]),
+        (["--time-limit", "nan"], ["time limit"]),
+        (["--time-limit", "inf"], ["time limit"]),
+    ],
+)
+def test_bad_solver_parameters_one_line_exit_2(extra, words, capsys, tmp_path):
+    out = tmp_path / "x.json"
+    code = main(["route", "in-vitro_2", "-k", "1", *extra, "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "Traceback" not in err[0] and not out.exists()
+    for w in words:
+        assert w in err[0]
+
+
+def test_unknown_router_exit_2(capsys):
+    assert main(["route", "in-vitro_2", "--router", "foo"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'foo'" in err[0] and "iaca" in err[0]
+
+
+def test_text_output_says_constraint_unit_gap_and_validity(capsys):
+    assert main(["route", "in-vitro_2", "-k", "1", "-r", "astar"]) == 0
+    text = capsys.readouterr().out
+    assert "cycles (timing constraint 20)" in text and "optimal (lower bound" in text
+    assert "all valid (checked by the validator)" in text
+
+
+def test_json_carries_bound_gap_and_valid_false_when_unrouted(tmp_path, capsys):
+    subs = (Subproblem(1, (), (Net("far", ((0, 0),), (7, 7)),)),)
+    path = tmp_path / "late.json"
+    save_problem(Problem("late", 8, 8, subs, timing_constraint=10), path)
+    assert main(["route", str(path), "-r", "astar", "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["total"]["valid"] is False and doc["total"]["all_routed"] is False
+    assert main(["route", "in-vitro_2", "-k", "2", "-r", "astar", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["subproblems"][0]
+    assert row["lower_bound"] is not None and row["gap"] == 0.0
