@@ -152,8 +152,9 @@ def make_solver(
     stage or CP-SAT model (module doc)."""
     if name not in SOLVERS:
         raise InputError(f"unknown solver {name!r} (choose from {', '.join(SOLVERS)})")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError(f"seed must be a non-negative integer, not {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+        # CP-SAT takes a 32-bit seed; one range for every solver keeps seeds interchangeable.
+        raise InputError(f"seed must be an integer in 0..{2**31 - 1}, not {seed!r}")
     if time_limit is not None:
         if isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not (
             math.isfinite(time_limit) and time_limit > 0

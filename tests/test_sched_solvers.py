@@ -93,3 +93,9 @@ def test_same_seed_same_bytes_under_load(name):
         for b in busy:
             b.kill()
     assert quiet == loaded
+
+
+@pytest.mark.parametrize("seed", [-1, 2**31, 99999999999999999999, True])
+def test_seeds_out_of_range(seed):
+    with pytest.raises(InputError, match="seed"):
+        make_solver("cpsat", seed=seed)
