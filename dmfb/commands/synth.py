@@ -192,8 +192,10 @@ def run(args: argparse.Namespace) -> int:
     if not arch_name:
         raise InputError(f"assay {assay.name} names no architecture; give --arch")
     arch = load_architecture(arch_name)
-    if args.max_time <= 0:
-        raise InputError(f"--max-time must be positive, not {args.max_time:g}")
+    if not args.max_time > 0 or args.max_time == float("inf"):
+        raise InputError(f"--max-time must be a positive finite number, not {args.max_time:g}")
+    if not 0 <= args.seed < 2**31:
+        raise InputError(f"--seed must be an integer in 0..{2**31 - 1}, not {args.seed}")
     result = synthesize(assay, arch, scheduler=args.scheduler, router=args.router,
                         seed=args.seed, max_time=args.max_time, improve=args.improve)
     files = write_outputs(result, Path(args.output)) if args.output else {}
