@@ -352,6 +352,8 @@ def _dijkstra(view, hard, soft_zone, d, deadline, penalty):
     src, sink = view.droplets[d].source, view.droplets[d].sink
     if view.blocked[src] and view.start_block(d) is None or not hard.allowed(d, src, 0):
         return None
+    if src == sink and not hard.can_park(d, src, 0):
+        return None  # waiting in place: it must be able to stay there for good
     start = int(cost[0][src])
     heap, best = [(start, 0, src)], {(src, 0): start}
     while heap:
