@@ -222,8 +222,9 @@ def cases(folder: Path) -> list[Case]:
         Case("SIGTERM during route protein_1 --router cpsat -o", [
             "route", "protein_1", "--router", "cpsat", "-o", o], expect=(143,), owner="lead",
             signal_after=(signal.SIGTERM, 2.5), must_say="interrupted", slow=True),
-        Case("Ctrl-C during route protein_1 (iaca) -o", [
-            "route", "protein_1", "-o", o], expect=(130,), owner="lead",
+        # A run that lasts well past the signal: protein_1 now routes in about a second.
+        Case("Ctrl-C during route suite1/test_48_48_7 (iaca) -o", [
+            "route", "suite1/test_48_48_7", "-o", o], expect=(130,), owner="lead",
             signal_after=(signal.SIGINT, 2.5), must_say="interrupted", slow=True),
     ]
     return cases
