@@ -206,8 +206,10 @@ def register(subparsers) -> None:
                    help="IACA's settings: robust (default; distance-field heuristic, local "
                    "search, stop after 30 iterations without a better path) or paper "
                    "(section 5 as printed); the options below override single values")
-    p.add_argument("--ants", type=int, metavar="N", help="(default 50)")
-    p.add_argument("--iterations", type=int, metavar="N", help="(default 200)")
+    p.add_argument("--n-ants", "--ants", dest="ants", type=int, metavar="N",
+                   help="n_ants (default 50)")
+    p.add_argument("--n-iterations", "--iterations", dest="iterations", type=int, metavar="N",
+                   help="n_iterations (default 200)")
     p.add_argument("--patience", type=int, metavar="N",
                    help="stop after N iterations without a better path; 0 = off (robust "
                    "preset: 30; paper: off)")
