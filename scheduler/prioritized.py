@@ -603,6 +603,7 @@ class PrioritizedScheduler:
             )
         except OutOfBudget:
             reason = reason or "forward search out of budget"
+        self._budget = budget  # the forward share is spent; the rest is the whole budget's
         try:
             bound = max(bound, self._single_bound(view, units))
             if best is None and rview is not None:
