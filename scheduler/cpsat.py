@@ -17,13 +17,13 @@ same answer under any load; ``wall_cap`` is a wall-clock safety net, reported wh
   strategy="deepening", horizon=None, hint=None, wall_cap=None)`` with ``get_params()`` and
   ``solve(problem, sub, *, hint=None) -> SubproblemSolution`` (the solver seam);
   :func:`solve_subproblem` is a thin function over it.
-* :func:`repair` ``(problem, sub, routes, free, horizon=None, *, seed=0, time_limit=1.0,
-  objective="latest", view=None) -> dict[int, list[Cell]] | None``: re-route the droplets
+* :func:`repair_result` ``(problem, sub, routes, free, horizon=None, *, seed=0,
+  time_limit=1.0, objective="latest", view=None, workers=1) -> RepairResult``: re-route the droplets
   ``free`` (view droplet indices; both droplets of a 3-pin net are freed together) with every
   other route of ``routes`` fixed, minimising the freed droplets' latest arrival, then the sum
-  of their arrivals (``objective="sum"``: the sum only), all by ``horizon``. Returns all routes
-  (the fixed ones unchanged), never worse than ``routes`` in that objective, or None when no
-  solution was found. :func:`repair_result` gives the same with status, bound and work.
+  of their arrivals (``objective="sum"``: the sum only), all by ``horizon``. Its ``routes``
+  are all routes (the fixed ones unchanged), never worse than ``routes`` in that objective,
+  or None when no solution was found; with them the status, bound and work.
 * :func:`lower_bound`, :func:`droplet_distances`: re-exported from :mod:`scheduler.bounds`.
 
 >>> from dmfb.model import Net, Problem, Subproblem
@@ -55,7 +55,6 @@ __all__ = [
     "UNREACHABLE",
     "droplet_distances",
     "lower_bound",
-    "repair",
     "repair_result",
     "solve_subproblem",
 ]
@@ -1016,7 +1015,7 @@ def repair_result(
     view: TimeExpandedView | None = None,
     workers: int = 1,
 ) -> RepairResult:
-    """Re-route the droplets ``free`` around the fixed others, exactly (see :func:`repair`).
+    """Re-route the droplets ``free`` around the fixed others, exactly (module doc).
 
     ``"latest"``: feasibility models with the freed droplets' deadline one below the best
     found, until one is infeasible (the latest arrival is then proven) or the budget ends;
@@ -1113,30 +1112,3 @@ def repair_result(
     if _global_key(out) > _global_key(routes):
         out = dict(routes)  # nor worse in (latest, droplets at the latest, sum) overall
     return RepairResult(out, status, bound, clock.spent, states, "; ".join(log))
-
-
-def repair(
-    problem: Problem,
-    sub: Subproblem,
-    routes: dict[int, list[Cell]],
-    free: Sequence[int],
-    horizon: int | None = None,
-    *,
-    seed: int = 0,
-    time_limit: float = 1.0,
-    objective: str = "latest",
-    view: TimeExpandedView | None = None,
-) -> dict[int, list[Cell]] | None:
-    """The routes with droplets ``free`` re-routed exactly around the fixed others by
-    ``horizon`` (default: the current latest arrival), or None if CP-SAT found none."""
-    return repair_result(
-        problem,
-        sub,
-        routes,
-        free,
-        horizon,
-        seed=seed,
-        time_limit=time_limit,
-        objective=objective,
-        view=view,
-    ).routes

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.validate import validate, validate_subproblem
-from scheduler.cpsat import CPSATSolver, lower_bound, repair, repair_result, solve_subproblem
+from scheduler.cpsat import CPSATSolver, lower_bound, repair_result, solve_subproblem
 from scheduler.view import TimeExpandedView
 
 MOVES = ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
@@ -405,7 +405,7 @@ def test_repair_is_legal_and_never_worse(seed):
     n = len(routes)
     for k in (1, 2, 3):
         free = sorted(rng.permutation(n)[:k].tolist())
-        new = repair(problem, sub, routes, free, seed=seed, time_limit=2)
+        new = repair_result(problem, sub, routes, free, seed=seed, time_limit=2).routes
         assert new is not None
         assert validate_subproblem(problem, sub, _as_solution(problem, sub, new)) == []
         assert all(new[d] == routes[d] for d in range(n) if d not in free)
@@ -414,7 +414,7 @@ def test_repair_is_legal_and_never_worse(seed):
         assert (max(arr_new), sum(arr_new)) <= (max(arr_old), sum(arr_old))
         assert max(len(r) - 1 for r in new.values()) <= max(len(r) - 1 for r in routes.values())
         routes = new
-    everyone = repair(problem, sub, routes, range(n), seed=seed, time_limit=5)
+    everyone = repair_result(problem, sub, routes, range(n), seed=seed, time_limit=5).routes
     best = solve_subproblem(problem, sub, time_limit=10)
     assert best.status == "optimal"
     assert max(len(r) - 1 for r in everyone.values()) == best.latest_arrival

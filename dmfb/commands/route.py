@@ -54,13 +54,13 @@ def parse_params(items: list[str] | None) -> dict:
     return out
 
 
-def _gap_text(ss, latest: int) -> str:
+def _gap_text(ss, latest: int) -> str:  # ss routed, latest its latest arrival
     """``optimal`` when proven, else the gap to the lower bound."""
     if ss.bound is None:
         return "no lower bound"
     if latest <= ss.bound:
         return f"optimal (lower bound {ss.bound})"
-    return f"gap {100 * (latest - ss.bound) / max(ss.bound, 1):.1f}% to lower bound {ss.bound}"
+    return f"gap {100 * ss.gap:.1f}% to lower bound {ss.bound}"
 
 
 def run(args: argparse.Namespace) -> int:
