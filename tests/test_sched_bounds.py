@@ -7,12 +7,11 @@ from collections import deque
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rules_moves import rule_moves
 
 from dmfb.model import Net, Problem, Rect, Subproblem
 from scheduler.bounds import UNREACHABLE, droplet_distances, lower_bound
 from scheduler.view import TimeExpandedView
-
-STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
 def rule_bfs(problem: Problem, sub: Subproblem, source) -> dict:
@@ -25,13 +24,7 @@ def rule_bfs(problem: Problem, sub: Subproblem, source) -> dict:
     while queue:
         state0 = queue.popleft()
         (c, inside), k = state0, dist[state0]
-        for dx, dy in STEPS:
-            n = (c[0] + dx, c[1] + dy)
-            if not problem.in_array(n):
-                continue
-            still = inside and home.contains(n)
-            if sub.is_blocked(n) and not still:
-                continue
+        for n, still in rule_moves(problem, sub, home, c, inside):
             state = (n, still)
             if state not in dist:
                 dist[state] = k + 1

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from rules_moves import rule_moves
 
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.validate import validate, validate_subproblem
@@ -332,13 +333,7 @@ def one_droplet_brute_force(problem, sub, fixed: dict, d: int, horizon: int) -> 
         for c, inside in frontier:
             if c == drop.sink:
                 continue  # at its sink it would have to stay
-            for dx, dy in MOVES:
-                n = (c[0] + dx, c[1] + dy)
-                if not problem.in_array(n):
-                    continue
-                still = inside and home.contains(n)
-                if sub.is_blocked(n) and not still:
-                    continue
+            for n, still in rule_moves(problem, sub, home, c, inside, stall=True):
                 if _fixed_ok(problem, sub, fixed, d, n, c, t + 1):
                     nxt.add((n, still))
         frontier = nxt
