@@ -14,8 +14,8 @@ warning (the droplets at fault get a red rim).
 from __future__ import annotations
 
 import argparse
-import math
 
+from dmfb.commands import number_in
 from dmfb.commands.show import dpi_type
 
 FPS_RANGE = (0.1, 50.0)
@@ -23,16 +23,8 @@ MAX_FRAMES = 2000
 """The longest animation drawn (one frame per cycle, about 0.05 s each: under 2 minutes)."""
 
 
-def fps_type(text: str) -> float:
-    """``--fps``: a finite number in :data:`FPS_RANGE` (argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    lo, hi = FPS_RANGE
-    if not math.isfinite(value) or not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(f"must be between {lo:g} and {hi:g}, got {text}")
-    return value
+fps_type = number_in(float, *FPS_RANGE)
+"""``--fps``: a finite number in :data:`FPS_RANGE` (argparse type)."""
 
 
 def run(args: argparse.Namespace) -> int:

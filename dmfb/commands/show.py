@@ -14,21 +14,15 @@ from __future__ import annotations
 
 import argparse
 
+from dmfb.commands import number_in
+
 IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg")
 DPI_RANGE = (10, 600)
 """Allowed ``--dpi``: below 10 nothing is legible, above 600 a picture takes minutes."""
 
 
-def dpi_type(text: str) -> int:
-    """``--dpi``: an integer in :data:`DPI_RANGE` (argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    lo, hi = DPI_RANGE
-    if not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(f"must be between {lo} and {hi}, got {value}")
-    return value
+dpi_type = number_in(int, *DPI_RANGE)
+"""``--dpi``: an integer in :data:`DPI_RANGE` (argparse type)."""
 
 
 def run(args: argparse.Namespace) -> int:
