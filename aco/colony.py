@@ -585,6 +585,16 @@ class AntPlanner:
         """An optional local search on the iteration-best path (flat cells); None = off."""
         return None
 
+    def _improve_many(self, env: Environment, paths: list[np.ndarray]) -> list | None:
+        """:meth:`_improve` of several paths (best first); None = no local search."""
+        out = []
+        for cells in paths:
+            better = self._improve(env, cells)
+            if better is None:
+                return out or None
+            out.append(better)
+        return out
+
     # the run ----------------------------------------------------------------------------
     def plan(
         self, grid, start: Cell | None = None, goal: Cell | None = None, seed: int | None = None
@@ -628,10 +638,11 @@ class AntPlanner:
                 cand = (float(key[a]), float(length[a]), int(turns[a]), float(score[a]))
                 cand_edges = None
                 n_ls = min(getattr(self, "ls_ants", 1), int(walks.arrived.sum()))
-                for b in np.argsort(key, kind="stable")[:n_ls].tolist():
-                    better = self._improve(env, walks.cells[b, : walks.depth[b]])
-                    if better is None:
-                        break
+                ls_ants = np.argsort(key, kind="stable")[:n_ls].tolist()
+                improved = self._improve_many(
+                    env, [walks.cells[b, : walks.depth[b]] for b in ls_ants]
+                )
+                for better in improved or ():
                     cells = np.asarray(better, dtype=np.int64)
                     b_len, b_turns, b_edges = _path_stats(env, cells)
                     b_score = self.x * b_len + self.y * b_turns

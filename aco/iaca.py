@@ -61,7 +61,7 @@ import numpy as np
 from aco.colony import AntPlanner, euclid_table
 from aco.grid import Environment
 from aco.heuristics import TURN_MODES, direction_term, turning_term
-from aco.localsearch import rays, straighten
+from aco.localsearch import rays, straighten_many
 
 DEPOSIT_MODES = ("all", "iteration_best", "best_so_far")
 DIRECTION_MODES = ("paper", "power", "progress", "field")
@@ -192,18 +192,19 @@ class IACA(AntPlanner):
         return cls(preset="robust", **overrides)
 
     def _improve(self, env: Environment, cells: np.ndarray) -> list[int] | None:
-        """With ``local_search``, the iteration-best path straightened (:mod:`aco.localsearch`)."""
+        """With ``local_search``, the path straightened (:mod:`aco.localsearch`)."""
+        out = self._improve_many(env, [cells])
+        return None if out is None else out[0]
+
+    def _improve_many(self, env: Environment, paths: list[np.ndarray]) -> list | None:
+        """With ``local_search``, the paths straightened together
+        (:func:`aco.localsearch.straighten_many`, with a cache of the paths met before)."""
         if not self.local_search:
             return None
         ray = self._ray_table(env)
-        key = cells.tobytes()
-        hit = self._ls_cache.get(key)
-        if hit is None:
-            hit = straighten(cells.tolist(), env, ray, self.x, self.y)
-            if len(self._ls_cache) > 4096:
-                self._ls_cache.clear()
-            self._ls_cache[key] = hit
-        return hit
+        return straighten_many(
+            [c.tolist() for c in paths], env, ray, self.x, self.y, cache=self._ls_cache
+        )
 
     def _heuristic(self, env: Environment) -> np.ndarray:
         """``(phi + gamma)^beta`` per ``(cell, previous label 0..8, move k)``, flattened.

@@ -11,6 +11,10 @@ of the path is applied, and the search repeats until no replacement improves S. 
 O(1), a pass O(V^2) for V vertices; this is not an exact solver (it never leaves the ant's
 corridor of one- and two-leg shortcuts), it straightens what the ant found.
 
+:func:`straighten_many` runs the passes of several paths (an iteration's best ants) as one set
+of numpy calls, with the same result per path as :func:`straighten`: on paths of a few dozen
+turn cells the calls' overhead, not the arithmetic, is the time.
+
 >>> import numpy as np
 >>> from aco.grid import environment
 >>> env = environment(np.zeros((4, 4), dtype=bool))
@@ -56,6 +60,7 @@ _K_OF = np.full(9, -1, dtype=np.int64)
 for _k, (_dr, _dc) in enumerate(MOVES8.tolist()):
     _K_OF[(_dr + 1) * 3 + (_dc + 1)] = _k
 _COSTS = np.array(_COST)
+_COSTX = np.append(_COSTS, [0.0, 0.0])  # index -2 (no step) costs nothing
 
 
 def _kof(dr: np.ndarray, dc: np.ndarray) -> np.ndarray:
@@ -88,102 +93,233 @@ def _candidates(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> list[tuple]:
     return out
 
 
+def _splits(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> tuple[np.ndarray, ...]:
+    """:func:`_candidates` stacked: ``(K1, N1, K2, N2)``, each of shape ``(splits, pairs)``."""
+    legs = _candidates(dr, dc, diagonals)
+    return tuple(np.stack([leg[i] for leg in legs]) for i in range(4))
+
+
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _pairs(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(nv, 2)``: the vertex pairs at least two apart (cached per ``nv``)."""
+    hit = _TRIU.get(nv)
+    if hit is None:
+        hit = np.triu_indices(nv, 2)
+        if len(_TRIU) > 1024:
+            _TRIU.clear()
+        _TRIU[nv] = hit
+    return hit
+
+
 def straighten(
     path: list[int], env: Environment, ray: np.ndarray, x: float = 1.0, y: float = 1.0,
     max_passes: int = 100,
 ) -> list[int]:
     """The path (flat cells) after repeated best-improving one-/two-leg replacements."""
+    return straighten_many([path], env, ray, x, y, max_passes)[0]
+
+
+def straighten_many(
+    paths: list[list[int]], env: Environment, ray: np.ndarray, x: float = 1.0, y: float = 1.0,
+    max_passes: int = 100, cache: dict | None = None,
+) -> list[list[int]]:
+    """:func:`straighten` of each path, the passes of all paths vectorised together.
+
+    Each path gets exactly the passes it would get alone (the result is the same, bit for
+    bit); batching only shares the numpy calls, which on paths of a few dozen turn cells cost
+    more than the arithmetic. ``cache`` (optional) maps ``tuple(path)`` of any path met along
+    the way to its final result: a pass that produces a path seen before stops there.
+    """
     w = env.grid.shape[1]
-    step_of = MOVES8[:, 0] * w + MOVES8[:, 1]
+    step_of = (MOVES8[:, 0] * w + MOVES8[:, 1]).tolist()
     ray_flat = ray.reshape(-1)
     n = env.n_cells
     diagonals = env.connectivity == 8
-    path = list(path)
-    pos = np.full(n, -1, dtype=np.int64)  # index of each cell on the path, -1 off it
+    out = [list(p) for p in paths]
+    seen: list[list[tuple]] = [[] for _ in out]  # the paths met on the way, for the cache
+    active = list(range(len(out)))
+    if cache is not None:
+        for i in range(len(out)):
+            key = tuple(out[i])
+            hit = cache.get(key)
+            if hit is not None:
+                out[i] = list(hit)
+            else:
+                seen[i].append(key)
+        active = [i for i in active if seen[i]]
+    cut: set[int] = set()
     for _ in range(max_passes):
-        p = len(path)
-        if p < 3:
-            return path
-        cells = np.asarray(path, dtype=np.int64)
-        r, c = np.divmod(cells, w)
-        mv = _kof(np.diff(r), np.diff(c))
-        pref = np.concatenate([[0.0], np.cumsum(_COSTS[mv])])
-        inner = np.flatnonzero(mv[1:] != mv[:-1]) + 1
-        verts = np.concatenate([[0], inner, [p - 1]])
-        nv = verts.size
-        ia, ib = np.triu_indices(nv, 2)  # vertex pairs at least two apart
-        if ia.size == 0:
-            return path
-        u, v = verts[ia], verts[ib]
-        k_in = np.where(u > 0, mv[np.maximum(u - 1, 0)], -1)
-        k_out = np.where(v < p - 1, mv[np.minimum(v, p - 2)], -1)
-        old = x * (pref[v] - pref[u]) + y * ((ib - ia - 1) + (ia > 0) + (ib < nv - 1))
-        dr, dc = r[v] - r[u], c[v] - c[u]
-        best_gain = np.zeros(ia.size)
-        best_type = np.full(ia.size, -1)
-        splits = _candidates(dr, dc, diagonals)
-        cu = cells[u]
-        jin = k_in >= 0
-        jout = k_out >= 0
-        for t, (k1, n1, k2, n2) in enumerate(splits):
-            has1, has2 = n1 > 0, n2 > 0
-            ok = (n1 >= 0) & (has1 | has2)
-            k1c = np.maximum(k1, 0)
-            ok &= ~has1 | (ray_flat[k1c * n + cu] >= n1)
-            # where leg 1 is too long the corner may lie off the map: look up cell 0 there
-            corner = np.where(ok, cu + np.where(has1, n1, 0) * step_of[k1c], 0)
-            ok &= ~has2 | (ray_flat[np.maximum(k2, 0) * n + corner] >= n2)
-            first = np.where(has1, k1, k2)
-            last = np.where(has2, k2, k1)
-            # (bool arrays: + would be a logical or, hence the integer sum)
-            turns = np.add(has1 & has2, jin & (k_in != first), dtype=np.int64)
-            turns += jout & (k_out != last)
-            length = np.where(has1, n1, 0) * _COSTS[k1] + np.where(has2, n2, 0) * _COSTS[k2]
-            gain = np.where(ok, old - (x * length + y * turns), 0.0)
-            better = gain > best_gain + 1e-9
-            best_gain[better] = gain[better]
+        active = [i for i in active if len(out[i]) >= 3]
+        if not active:
+            break
+        k = len(active)
+        lens = [len(out[i]) for i in active]
+        mp = max(lens)
+        cells2 = np.zeros((k, mp), dtype=np.int64)
+        for j, i in enumerate(active):
+            cells2[j, : lens[j]] = out[i]
+        r2, c2 = np.divmod(cells2, w)
+        lens_a = np.asarray(lens)
+        # mvx[j, t]: the move from cell t to t + 1 of path j; -2 past its last step
+        mvx = np.full((k, mp), -2, dtype=np.int64)
+        mvx[:, :-1] = _kof(np.clip(np.diff(r2), -1, 1), np.clip(np.diff(c2), -1, 1))
+        mvx[np.arange(mp)[None, :] >= (lens_a - 1)[:, None]] = -2
+        pref = np.zeros((k, mp))
+        # row by row the same sequential sums as one path's cumsum (accumulate is sequential)
+        np.cumsum(_COSTX[mvx[:, :-1]], axis=1, out=pref[:, 1:])
+        flag = np.empty((k, mp), dtype=bool)
+        flag[:, 0] = True
+        np.not_equal(mvx[:, 1:], mvx[:, :-1], out=flag[:, 1:])
+        vflat = np.flatnonzero(flag)  # padded flat positions of the vertices, row by row
+        nvs = flag.sum(axis=1).tolist()
+        ia_l, ib_l, ga_l, nv_l, row_l, seg = [], [], [], [], [], []
+        vb = 0
+        total = 0
+        for j in range(k):
+            ia, ib = _pairs(nvs[j])
+            seg.append((total, total + ia.size))
+            total += ia.size
+            if ia.size:
+                ia_l.append(ia)
+                ib_l.append(ib)
+                ga_l.append(vb)
+                nv_l.append(nvs[j])
+                row_l.append(j)
+            vb += nvs[j]
+        if total == 0:
+            break
+        IA = np.concatenate(ia_l)
+        IB = np.concatenate(ib_l)
+        sizes = [a.size for a in ia_l]
+        base = np.repeat(np.array(ga_l), sizes)
+        NV = np.repeat(np.array(nv_l), sizes)
+        u = vflat[base + IA]
+        v = vflat[base + IB]
+        mvf, pf, rf, cf, cellf = mvx.ravel(), pref.ravel(), r2.ravel(), c2.ravel(), cells2.ravel()
+        k_in = np.where(IA > 0, mvf[u - 1], -1)
+        k_out = np.where(IB < NV - 1, mvf[v], -1)
+        old = x * (pf[v] - pf[u]) + y * ((IB - IA - 1) + (IA > 0) + (IB < NV - 1))
+        K1, N1, K2, N2 = _splits(rf[v] - rf[u], cf[v] - cf[u], diagonals)
+        cu = cellf[u]
+        has1, has2 = N1 > 0, N2 > 0
+        ok = (N1 >= 0) & (has1 | has2)
+        k1c = np.maximum(K1, 0)
+        ok &= ~has1 | (ray_flat[k1c * n + cu] >= N1)
+        # where leg 1 is too long the corner may lie off the map: look up cell 0 there
+        corner = np.where(ok, cu + np.where(has1, N1, 0) * _STEPS(w)[k1c], 0)
+        ok &= ~has2 | (ray_flat[np.maximum(K2, 0) * n + corner] >= N2)
+        first = np.where(has1, K1, K2)
+        last = np.where(has2, K2, K1)
+        # (bool arrays: + would be a logical or, hence the integer sum)
+        turns = np.add(has1 & has2, (k_in >= 0) & (k_in != first), dtype=np.int64)
+        turns += (k_out >= 0) & (k_out != last)
+        length = np.where(has1, N1, 0) * _COSTS[K1] + np.where(has2, N2, 0) * _COSTS[K2]
+        gain = np.where(ok, old - (x * length + y * turns), 0.0)
+        best_gain = np.zeros(IA.size)
+        best_type = np.full(IA.size, -1)
+        for t in range(gain.shape[0]):  # the first split type of the largest gain wins
+            better = gain[t] > best_gain + 1e-9
+            best_gain[better] = gain[t][better]
             best_type[better] = t
-        order = np.argsort(-best_gain, kind="stable")
-        order = order[best_gain[order] > 1e-9]
-        if order.size == 0:
-            return path
-        # take the best replacements whose stretches are strictly apart (the turn at a shared
-        # vertex depends on both) and whose new cells meet neither the kept path nor each
-        # other: then the gains add up and the result is a simple path
-        pos[cells] = np.arange(p)
-        taken: list[tuple[int, int, np.ndarray]] = []
-        claimed: set[int] = set()
-        occupied = bytearray(p)
-        for jj in order[:256].tolist():
-            uj, vj = int(u[jj]), int(v[jj])
-            if 1 in occupied[uj: vj + 1]:
+        pick = np.maximum(best_type, 0)
+        cols = np.arange(IA.size)
+        sel = [K1[pick, cols], N1[pick, cols], K2[pick, cols], N2[pick, cols]]
+        # the pairs of row j sit at seg[j] in the pair arrays, its cells at j * mp
+        u_loc = (u - np.repeat(np.array(row_l) * mp, sizes)).tolist()
+        v_loc = (v - np.repeat(np.array(row_l) * mp, sizes)).tolist()
+        k1s, n1s, k2s, n2s = (s.tolist() for s in sel)
+        still = []
+        for j, i in enumerate(active):
+            lo, hi = seg[j]
+            if hi == lo:
                 continue
-            k1, n1, k2, n2 = (int(arr[jj]) for arr in splits[best_type[jj]])
-            n1, n2 = max(n1, 0), max(n2, 0)
-            corner = path[uj] + int(step_of[k1]) * n1
-            middle = np.concatenate([
-                path[uj] + step_of[k1] * np.arange(1, n1 + 1),
-                corner + step_of[k2] * np.arange(1, n2 + 1),
-            ])[:-1]  # the last is path[vj]
-            at = pos[middle]
-            if not ((at < 0) | ((at > uj) & (at < vj))).all():
+            bg = best_gain[lo:hi]
+            order = np.argsort(-bg, kind="stable")
+            order = order[bg[order] > 1e-9]
+            if order.size == 0:
                 continue
-            mid = middle.tolist()
-            if claimed.intersection(mid):
+            path = out[i]
+            taken = _take(path, order[:256] + lo, u_loc, v_loc, k1s, n1s, k2s, n2s, step_of)
+            if not taken:
                 continue
-            claimed.update(mid)
-            occupied[uj: vj + 1] = b"\x01" * (vj + 1 - uj)
-            taken.append((uj, vj, middle))
-        pos[cells] = -1
-        if not taken:
-            return path
-        taken.sort()
-        out: list[int] = []
-        at0 = 0
-        for uj, vj, middle in taken:
-            out += path[at0: uj + 1]
-            out += middle.tolist()
-            at0 = vj
-        out += path[at0:]
-        path = out
-    return path
+            new: list[int] = []
+            at0 = 0
+            for uj, vj, middle in taken:
+                new += path[at0: uj + 1]
+                new += middle
+                at0 = vj
+            new += path[at0:]
+            out[i] = new
+            if cache is not None:
+                key = tuple(new)
+                hit = cache.get(key)
+                if hit is not None:
+                    out[i] = list(hit)
+                    continue
+                seen[i].append(key)
+            still.append(i)
+        active = still
+    else:
+        cut = set(active)  # still improving after max_passes: keys would map to a cut result
+    if cache is not None:
+        if len(cache) > 4096:
+            cache.clear()
+        for i, keys in enumerate(seen):
+            if i in cut:
+                continue
+            final = tuple(out[i])
+            for key in keys:
+                cache[key] = final
+    return out
+
+
+def _take(path, order, u_loc, v_loc, k1s, n1s, k2s, n2s, step_of) -> list:
+    """The best replacements of one pass (``order``: pair indices, best first) that can be
+    applied together, as ``(u, v, middle cells)`` sorted by ``u``.
+
+    Their stretches are strictly apart (the turn at a shared vertex depends on both) and
+    their new cells meet neither the kept path nor each other: then the gains add up and the
+    result is a simple path.
+    """
+    p = len(path)
+    index = {c: t for t, c in enumerate(path)}
+    taken: list[tuple[int, int, list[int]]] = []
+    claimed: set[int] = set()
+    occupied = bytearray(p)
+    for jj in order.tolist():
+        uj, vj = u_loc[jj], v_loc[jj]
+        if 1 in occupied[uj: vj + 1]:
+            continue
+        k1, n1, k2, n2 = k1s[jj], max(n1s[jj], 0), k2s[jj], max(n2s[jj], 0)
+        s1, s2 = step_of[k1], step_of[k2]
+        c0 = path[uj]
+        corner = c0 + s1 * n1
+        middle = [c0 + s1 * t for t in range(1, n1 + 1)]
+        middle += [corner + s2 * t for t in range(1, n2 + 1)]
+        middle.pop()  # the last is path[vj]
+        clash = False
+        for cell in middle:
+            at = index.get(cell, -1)
+            if at >= 0 and not uj < at < vj:
+                clash = True
+                break
+        if clash or claimed.intersection(middle):
+            continue
+        claimed.update(middle)
+        occupied[uj: vj + 1] = b"\x01" * (vj + 1 - uj)
+        taken.append((uj, vj, middle))
+    taken.sort()
+    return taken
+
+
+_STEP_CACHE: dict[int, np.ndarray] = {}
+
+
+def _STEPS(w: int) -> np.ndarray:  # noqa: N802 - a table, named like one
+    """The flat offset of each move on a map ``w`` cells wide."""
+    hit = _STEP_CACHE.get(w)
+    if hit is None:
+        hit = _STEP_CACHE[w] = MOVES8[:, 0] * w + MOVES8[:, 1]
+    return hit
