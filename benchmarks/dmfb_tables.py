@@ -6,11 +6,19 @@ A* solution) to prove the optimal latest arrival T and, at that T, the fewest us
 proven bound gives every router's gap to the optimum. Published peer figures (the evolutionary
 router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand beside ours.
 
+The routing runs are a campaign on :mod:`scheduler.campaign` (one task per benchmark and
+router, each validated on its worker): by default on an embedded Dask ``LocalCluster`` with one
+worker per core, ``--workers N`` for N workers, ``--scheduler tcp://HOST:PORT`` on an existing
+cluster, ``--workers 0`` one task after another without Dask (the reference for determinism:
+every budget counts work, not seconds, so the T, cell and validity figures are the same on any
+number of workers; ``--compare FILE.json`` checks them against an earlier run).
+
 Usage::
 
     python benchmarks/dmfb_tables.py                      # everything (tens of minutes)
     python benchmarks/dmfb_tables.py --only assays        # the four assays
     python benchmarks/dmfb_tables.py --only suite2 --cpsat-limit 10
+    python benchmarks/dmfb_tables.py --only assays --workers 0 --compare earlier.json
 
 Writes ``benchmarks/results/dmfb_tables.md`` and ``dmfb_tables.json`` (all raw figures) and
 prints the tables with the seed and the machine.
@@ -22,10 +30,11 @@ import argparse
 import ast
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-from dmfb.io import atomic_write_text, bundled_names, load_problem
+from dmfb.io import atomic_write_text, bundled_names, load_problem, load_solution
 from dmfb.metrics import subproblem_metrics
 from dmfb.model import Solution, SubproblemSolution
 from dmfb.validate import ILLEGAL_RULES, validate
@@ -49,13 +58,18 @@ prioritised scheduler alone (``--no-improve``), which shows what the LNS stage a
 
 
 def run_router(problem, router: str, seed: int, params: dict | None = None) -> dict:
-    """Route with ``router`` (``"NAME"`` or ``"NAME, no improve"``); validate; per-subproblem
-    figures (T None where not routed)."""
+    """Route with ``router`` (``"NAME"`` or ``"NAME, no improve"``) in this process; validate;
+    per-subproblem figures (T None where not routed)."""
     name, _, rest = router.partition(",")
     wall = time.perf_counter()
     sol = route(problem, router=name, seed=seed, improve=not rest, **(params or {}))
     wall = time.perf_counter() - wall
-    violations = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
+    violations = [str(v) for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
+    return figures(problem, sol, violations, wall)
+
+
+def figures(problem, sol: Solution, violations: list[str], wall: float) -> dict:
+    """The per-subproblem figures of one router's solution (what the tables are made of)."""
     subs = []
     for ss in sol.subproblems:
         m = subproblem_metrics(ss, problem.subproblem(ss.index))
@@ -73,14 +87,111 @@ def run_router(problem, router: str, seed: int, params: dict | None = None) -> d
                 "reason": ss.reason,
             }
         )
-    return {"wall": wall, "violations": [str(v) for v in violations], "subs": subs, "sol": sol}
+    return {"wall": wall, "violations": violations, "subs": subs, "sol": sol}
 
 
-def _run_all(job: tuple) -> dict:
-    """Every router row for one benchmark (a picklable unit of work for ``--jobs``)."""
-    name, seed, params = job
-    problem = load_problem(name)
-    return {r: run_router(problem, r, seed, params.get(r.split(",")[0])) for r in ROUTERS}
+def campaign_tasks(names: list[str], seed: int, params: dict) -> list:
+    """One campaign task per benchmark and router (:data:`ROUTERS`, labelled so), in order."""
+    from scheduler.campaign import routing_tasks
+
+    solvers = []
+    for router in ROUTERS:
+        name, _, rest = router.partition(",")
+        p = dict(params.get(name) or {})
+        if rest:
+            p["improve"] = False
+        solvers.append((name, p, router))
+    return routing_tasks(names, solvers, [seed])
+
+
+def runs_from_rows(rows: list[dict]) -> dict[str, dict[str, dict]]:
+    """``{benchmark: {router: figures}}`` from campaign rows written with their solutions.
+
+    The worker validated each solution already (``violations`` counts the broken rules); the
+    messages are recomputed here only where there are some. A task that failed (error, cap,
+    killed) counts as routing none of its subproblems, with the row's reason.
+    """
+    out: dict[str, dict[str, dict]] = {}
+    problems: dict[str, object] = {}
+    for row in rows:
+        name = row["problem"]
+        problem = problems.get(name) or problems.setdefault(name, load_problem(name))
+        if row.get("solution") and row["status"] in ("ok", "unrouted", "invalid"):
+            sol = load_solution(row["solution"])
+            bad = []
+            if row.get("violations"):
+                bad = [str(v) for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
+            one = figures(problem, sol, bad, row["wall_s"] or 0.0)
+        else:
+            print(
+                f"warning: {name} {row['label']}: {row['status']}: {row['reason']}", file=sys.stderr
+            )
+            sol = Solution(problem.name, [], router=row["solver"], seed=row["seed"])
+            subs = [
+                {
+                    "index": s.index,
+                    "routed": False,
+                    "T": None,
+                    "cells": None,
+                    "cellset": [],
+                    "pinset": [],
+                    "cpu": 0.0,
+                    "work": 0.0,
+                    "bound": None,
+                    "reason": f"{row['status']}: {row['reason']}",
+                }
+                for s in problem.subproblems
+            ]
+            one = {
+                "wall": row.get("wall_s") or 0.0,
+                "violations": [],
+                "subs": subs,
+                "sol": sol,
+                "status": row["status"],
+            }
+        out.setdefault(name, {})[row["label"]] = one
+    return out
+
+
+def route_campaign(
+    names: list[str],
+    seed: int,
+    params: dict,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    keep: str | None,
+) -> tuple[dict, str]:
+    """Route every benchmark with every router as a campaign; the runs and the engine's name.
+
+    ``keep``: a JSON-lines file to keep the rows in (a rerun resumes from it; the solutions go
+    to a folder beside it); None: a temporary folder.
+    """
+    from scheduler.campaign import run_campaign
+
+    tasks = campaign_tasks(names, seed, params)
+    with tempfile.TemporaryDirectory(prefix="dmfb_tables_") as tmp:
+        rows_path = Path(keep) if keep else Path(tmp) / "rows.jsonl"
+        sols = rows_path.with_name(rows_path.stem + "_solutions")
+        res = run_campaign(
+            tasks,
+            rows_path,
+            workers=workers,
+            scheduler_address=scheduler,
+            solutions=sols,
+            progress=sys.stderr.isatty(),
+        )
+        runs = runs_from_rows(res.rows)
+    if scheduler:
+        engine = f"dask cluster {scheduler} ({res.workers} workers)"
+    elif workers == 0:
+        engine = "sequential (no dask, one task after another)"
+    else:
+        engine = f"dask LocalCluster, {res.workers} workers"
+    engine += f", campaign wall {res.wall_s:.1f} s"
+    if res.skipped:
+        engine += f", {res.skipped} of {len(tasks)} rows resumed from {keep}"
+    return {n: runs[n] for n in dict.fromkeys(names)}, engine
 
 
 def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
@@ -330,7 +441,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=list(GROUPS), help="assays suite1 suite2 or names")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=1, help="benchmarks routed in parallel")
+    ap.add_argument(
+        "--workers",
+        "--jobs",
+        type=int,
+        default=None,
+        help="local Dask workers (default: one per core; 0: no Dask, one task after another)",
+    )
+    ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
+    ap.add_argument(
+        "--campaign",
+        metavar="ROWS.jsonl",
+        help="keep the campaign's rows here (a rerun resumes; default: a temporary folder)",
+    )
+    ap.add_argument(
+        "--compare",
+        metavar="FILE.json",
+        help="check T, cells and validity against an earlier dmfb_tables.json (exit 1 if not)",
+    )
     ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
     ap.add_argument(
@@ -362,18 +490,18 @@ def main(argv: list[str] | None = None) -> int:
     where = f"CP-SAT from {args.cpsat_results}" if cache else f"CP-SAT limit {args.cpsat_limit}s"
     if iaca:
         where += f"; IACA {iaca}"
-    print(f"# seed {args.seed}; {where}; {machine()}")
+    print(f"# seed {args.seed}; {where}; {machine()}", flush=True)
+    results, engine = route_campaign(
+        names,
+        args.seed,
+        params,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        keep=args.campaign,
+    )
+    print(f"# routed on: {engine}", flush=True)
     rows, raw = [], {}
-    jobs = [(name, args.seed, params) for name in names]
-    if args.jobs > 1:
-        # Budgets count work, so parallel runs give the same routes as sequential ones.
-        import multiprocessing
-
-        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            results = pool.map(_run_all, jobs, chunksize=1)
-    else:
-        results = [_run_all(j) for j in jobs]
-    for name, runs in zip(names, results, strict=True):
+    for name, runs in results.items():
         problem = load_problem(name)
         if name in cache:
             opt = cached_cpsat(problem, cache[name])
@@ -395,7 +523,7 @@ def main(argv: list[str] | None = None) -> int:
         for x in [*record["cpsat"], *(s for r in record["routers"].values() for s in r["subs"])]:
             x.pop("cellset", None)
             x.pop("pinset", None)
-    header = f"seed {args.seed}, {where}, {machine()}"
+    header = f"seed {args.seed}, {where}, {machine()}; routed on: {engine}"
     print("\n" + table)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -403,7 +531,43 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(
         out.with_suffix(".json"), json.dumps({"header": header, "raw": raw}, indent=1)
     )
+    if args.compare:
+        return compare(raw, json.loads(Path(args.compare).read_text())["raw"], args.compare)
     return 0
+
+
+def _key_figures(record: dict) -> dict:
+    """What must not depend on where the routes ran: per router and subproblem, routed, T,
+    cells and the bound the router proved, and whether the validator accepted the solution."""
+    return {
+        router: {
+            "valid": not r["violations"],
+            "subs": [
+                (s["index"], s["routed"], s["T"], s["cells"], s.get("bound")) for s in r["subs"]
+            ],
+        }
+        for router, r in record["routers"].items()
+    }
+
+
+def compare(raw: dict, earlier: dict, where: str = "the earlier run") -> int:
+    """Print whether every benchmark's key figures equal those of ``earlier``; 0 if so."""
+    common = [n for n in raw if n in earlier]
+    diffs = []
+    for name in common:
+        a, b = _key_figures(raw[name]), _key_figures(earlier[name])
+        diffs += [f"{name} / {r}" for r in a if r in b and a[r] != b[r]]
+        diffs += [f"{name} / {r} (not in {where})" for r in a if r not in b]
+    bad = len({d.split(" / ")[0] for d in diffs})
+    missing = [n for n in raw if n not in earlier]
+    print(
+        f"routed / T / cells / bound / valid identical to {where}: "
+        f"{'yes' if not diffs else 'NO'} ({len(common) - bad} of {len(common)} benchmarks)"
+        + (f"; not in it: {', '.join(missing)}" if missing else "")
+    )
+    for d in diffs:
+        print(f"  differs: {d}")
+    return 1 if diffs or missing else 0
 
 
 if __name__ == "__main__":

@@ -21,7 +21,14 @@ deposit, the path-straightening local search, and an early stop after 30 iterati
 better path; see ``aco.iaca``). Its 'min iterations' counts from the first iteration, like the
 others', and its time includes the local search.
 
-Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR]``.
+The runs are a campaign on :mod:`scheduler.campaign` (one plan task per map, algorithm and
+seed): by default on an embedded Dask ``LocalCluster`` with one worker per core, ``--workers N``
+for N workers, ``--scheduler tcp://HOST:PORT`` on an existing cluster, ``--workers 0`` one run
+after another without Dask. Each run depends on its seed only, so every figure but the times is
+the same on any number of workers (``--compare FILE.json`` checks a run against an earlier
+``table1.json``). The paper's figures are read from ``benchmarks/data/paper_table1.json``.
+
+Usage: ``python benchmarks/table1.py [--seeds 10] [--iterations 200] [--out DIR] [--workers N]``.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ import os
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,7 +47,10 @@ from aco.baselines import AntColonySystem, AntSystem
 from aco.exact import fewest_turns_shortest, min_score_path, shortest_path
 from aco.grid import default_endpoints, load_map
 from aco.iaca import IACA
+from aco.result import PlanResult
 from dmfb.io import atomic_write_text
+
+HERE = Path(__file__).resolve().parent
 
 MAPS = [
     ("20x20", "g20_classic_weilei001"),
@@ -47,32 +58,112 @@ MAPS = [
     ("50x50", "paperlike_50x50"),
 ]
 
-# the paper's Table 1 (its own, unpublished maps): optimal L, average L, min iterations, turns
-PAPER = {
-    ("20x20", "AS"): (32.60, 32.76, 81, 6),
-    ("20x20", "ACS"): (32.60, 33.00, 56, 10),
-    ("20x20", "IACA"): (32.60, 32.60, 35, 2),
-    ("30x30", "AS"): (50.80, 51.20, 84, 9),
-    ("30x30", "ACS"): (51.20, 51.55, 65, 17),
-    ("30x30", "IACA"): (49.60, 49.90, 61, 5),
-    ("50x50", "AS"): (93.80, 97.00, 174, 37),
-    ("50x50", "ACS"): (98.60, 100.60, 97, 53),
-    ("50x50", "IACA"): (89.60, 90.20, 113, 4),
-}
+
+def paper_table(path: Path = HERE / "data" / "paper_table1.json") -> dict:
+    """The paper's Table 1 (its own, unpublished maps): ``{(map, algorithm): (optimal L,
+    average L, min iterations, turns of optimal)}``, copied from ``../shared/paper.md``."""
+    doc = json.loads(path.read_text())
+    return {
+        (r["map"], r["algorithm"]): (
+            r["optimal_length"],
+            r["average_length"],
+            r["min_iterations"],
+            r["turns_of_optimal"],
+        )
+        for r in doc["rows"]
+    }
+
+
+def algorithm_specs(n_iterations: int) -> list[tuple[str, str, str, dict]]:
+    """(row name, paper row, campaign planner name, constructor parameters) per variant."""
+    common = dict(n_ants=50, n_iterations=n_iterations, alpha=1.0, beta=6.0, rho=0.1, Q=10.0)
+    return [
+        ("AS (eta=1/d_ij)", "AS", "as", dict(heuristic="distance", **common)),
+        ("AS (eta=1/d_jg)", "AS", "as", dict(heuristic="goal", **common)),
+        ("ACS (eta=1/d_ij)", "ACS", "acs", dict(heuristic="distance", **common)),
+        ("ACS (eta=1/d_jg)", "ACS", "acs", dict(heuristic="goal", **common)),
+        ("IACA (preset paper)", "IACA", "iaca", dict(preset="paper", n_iterations=n_iterations)),
+        # ours, not the paper's: the default preset (distance field, local search, patience)
+        ("IACA (preset robust)", "IACA", "iaca", dict(preset="robust", n_iterations=n_iterations)),
+    ]
+
+
+PLANNERS = {"as": AntSystem, "acs": AntColonySystem, "iaca": IACA}
 
 
 def algorithms(n_iterations: int):
     """(row name, paper row, planner) for every algorithm variant of the table."""
-    common = dict(n_ants=50, n_iterations=n_iterations, alpha=1.0, beta=6.0, rho=0.1, Q=10.0)
     return [
-        ("AS (eta=1/d_ij)", "AS", AntSystem(heuristic="distance", **common)),
-        ("AS (eta=1/d_jg)", "AS", AntSystem(heuristic="goal", **common)),
-        ("ACS (eta=1/d_ij)", "ACS", AntColonySystem(heuristic="distance", **common)),
-        ("ACS (eta=1/d_jg)", "ACS", AntColonySystem(heuristic="goal", **common)),
-        ("IACA (preset paper)", "IACA", IACA.paper(n_iterations=n_iterations)),
-        # ours, not the paper's: the default preset (distance field, local search, patience)
-        ("IACA (preset robust)", "IACA", IACA.robust(n_iterations=n_iterations)),
+        (row, paper_row, PLANNERS[name](**params))
+        for row, paper_row, name, params in algorithm_specs(n_iterations)
     ]
+
+
+def result_from_dict(doc: dict) -> PlanResult:
+    """A :class:`PlanResult` back from its ``to_dict`` (None in a curve: no path yet)."""
+
+    def curve(values: list) -> list[float]:
+        return [float("inf") if v is None else v for v in values]
+
+    return PlanResult(
+        algorithm=doc["algorithm"],
+        path=[tuple(c) for c in doc["path"]],
+        x=doc["x"],
+        y=doc["y"],
+        seed=doc["seed"],
+        iterations=doc["iterations"],
+        converged_iteration=doc["converged_iteration"],
+        best_length_per_iteration=curve(doc["best_length_per_iteration"]),
+        best_turns_per_iteration=list(doc["best_turns_per_iteration"]),
+        best_score_per_iteration=curve(doc["best_score_per_iteration"]),
+        trapped_per_iteration=list(doc["trapped_per_iteration"]),
+        abandoned_per_iteration=list(doc["abandoned_per_iteration"]),
+        elapsed_s=doc["elapsed_s"],
+        params=dict(doc["params"]),
+        preset=doc["preset"],
+        stop_reason=doc["stop_reason"],
+    )
+
+
+def plan_campaign(
+    maps: list[str],
+    seeds: list[int],
+    n_iterations: int,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+) -> tuple[dict[tuple[str, str], list[PlanResult]], str]:
+    """Every (map, algorithm row) run for every seed as one campaign; the results in seed
+    order and the engine's name."""
+    from scheduler.campaign import plan_tasks, run_campaign
+
+    solvers = [(name, params, row) for row, _, name, params in algorithm_specs(n_iterations)]
+    tasks = [t for m in maps for t in plan_tasks([m], solvers, seeds)]
+    with tempfile.TemporaryDirectory(prefix="table1_") as tmp:
+        res = run_campaign(
+            tasks,
+            Path(tmp) / "rows.jsonl",
+            workers=workers,
+            scheduler_address=scheduler,
+            solutions=Path(tmp) / "solutions",
+            progress=sys.stderr.isatty(),
+        )
+        out: dict[tuple[str, str], list[PlanResult]] = {}
+        for row in res.rows:
+            if not row.get("solution"):
+                raise SystemExit(
+                    f"{row['problem']} {row['label']} seed {row['seed']}: "
+                    f"{row['status']}: {row['reason']}"
+                )
+            doc = json.loads(Path(row["solution"]).read_text())
+            out.setdefault((row["problem"], row["label"]), []).append(result_from_dict(doc))
+    if scheduler:
+        engine = f"dask cluster {scheduler} ({res.workers} workers)"
+    elif workers == 0:
+        engine = "sequential (no dask, one run after another)"
+    else:
+        engine = f"dask LocalCluster, {res.workers} workers"
+    return out, f"{engine}, campaign wall {res.wall_s:.1f} s"
 
 
 def machine() -> str:
@@ -100,7 +191,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--maps", nargs="*", default=[m[0] for m in MAPS])
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local Dask workers (default: one per core; 0: no Dask, one run after another)",
+    )
+    ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
+    ap.add_argument(
+        "--compare",
+        metavar="FILE.json",
+        help="check every run's figures (all but times) against an earlier table1.json",
+    )
     args = ap.parse_args(argv)
+    paper_figures = paper_table()
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(args.seeds))
     start_machine = machine()
@@ -108,9 +212,16 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict = {}
     rows: list[str] = []
     t_all = time.perf_counter()
-    for size, name in MAPS:
-        if size not in args.maps:
-            continue
+    chosen = [(size, name) for size, name in MAPS if size in args.maps]
+    planned, engine = plan_campaign(
+        [name for _, name in chosen],
+        seeds,
+        args.iterations,
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
+    print(f"runs on: {engine}", flush=True)
+    for size, name in chosen:
         grid = load_map(name)
         start, goal = default_endpoints(grid)
         sp = shortest_path(grid, start, goal)
@@ -144,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         figure_results = {}
         for row, paper_row, planner in algorithms(args.iterations):
-            results = [planner.plan(grid, start, goal, seed=s) for s in seeds]
+            results = planned[(name, row)]
             found = [r for r in results if r.path]
             lengths = [r.length for r in found]
             best = min(found, key=lambda r: (r.length, r.turns)) if found else None
@@ -213,7 +324,8 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---|---|---|---|---|",
     ]
     paper += [
-        f"| {m} | {a} | {v[0]:.2f} | {v[1]:.2f} | {v[2]} | {v[3]} |" for (m, a), v in PAPER.items()
+        f"| {m} | {a} | {v[0]:.2f} | {v[1]:.2f} | {v[2]} | {v[3]} |"
+        for (m, a), v in paper_figures.items()
     ]
     text = "\n".join(
         [
@@ -233,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
             *header,
             *rows,
             "",
+            f"Runs on: {engine}.  ",
             f"Machine at start: {start_machine}.  ",
             f"Machine at end: {end_machine}.  ",
             f"Total wall time {total:.0f} s.",
@@ -246,7 +359,39 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(args.out / "table1.md", text)
     atomic_write_text(args.out / "table1.json", json.dumps(runs, indent=1, default=str))
     print(f"wrote {args.out / 'table1.md'} ({total:.0f} s)")
+    if args.compare:
+        return compare(runs, json.loads(Path(args.compare).read_text()), args.compare)
     return 0
+
+
+TIMES = ("elapsed_s",)
+"""The per-run keys that measure the machine rather than the search."""
+
+
+def compare(runs: dict, earlier: dict, where: str = "the earlier run") -> int:
+    """Print whether every run (by map, algorithm and seed) equals ``earlier``'s, times aside;
+    0 if all do (runs of seeds or maps ``earlier`` lacks are counted as missing)."""
+    same = differ = missing = 0
+    for size, entry in runs.items():
+        for row, alg in entry["algorithms"].items():
+            old = earlier.get(size, {}).get("algorithms", {}).get(row)
+            by_seed = {r["seed"]: r for r in old["runs"]} if old else {}
+            for r in alg["runs"]:
+                o = by_seed.get(r["seed"])
+                if o is None:
+                    missing += 1
+                elif {k: v for k, v in r.items() if k not in TIMES} == {
+                    k: v for k, v in o.items() if k not in TIMES
+                }:
+                    same += 1
+                else:
+                    differ += 1
+                    print(f"  differs: {size} {row} seed {r['seed']}")
+    print(
+        f"runs identical to {where} (times aside): {same} of {same + differ}"
+        + (f"; {missing} not in it" if missing else "")
+    )
+    return 1 if differ or missing else 0
 
 
 if __name__ == "__main__":
