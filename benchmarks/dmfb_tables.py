@@ -172,6 +172,7 @@ def route_campaign(
     tasks = campaign_tasks(names, seed, params)
     with tempfile.TemporaryDirectory(prefix="dmfb_tables_") as tmp:
         rows_path = Path(keep) if keep else Path(tmp) / "rows.jsonl"
+        rows_path.parent.mkdir(parents=True, exist_ok=True)
         sols = rows_path.with_name(rows_path.stem + "_solutions")
         res = run_campaign(
             tasks,

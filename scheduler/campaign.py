@@ -251,15 +251,16 @@ def routing_tasks(
 
 
 def plan_tasks(
-    maps: Iterable[str],
+    maps: Iterable[str | tuple[str, Any]],
     solvers: Sequence[tuple[str, dict]] | Sequence[tuple[str, dict, str]],
     seeds: Iterable[int],
     *,
     start: tuple[int, int] | None = None,
     goal: tuple[int, int] | None = None,
 ) -> list[Task]:
-    """Single-robot sweeps: maps (bundled names or files) x ``(planner, params[, label])``
-    x seeds; planners are :data:`PLAN_SOLVERS`, params go to their constructor."""
+    """Single-robot sweeps: maps (bundled names, files, or ``(name, grid)`` pairs of a name
+    and a 0/1 array drawn in memory) x ``(planner, params[, label])`` x seeds; planners are
+    :data:`PLAN_SOLVERS`, params go to their constructor."""
     import numpy as np
 
     from aco.grid import MapError, check_endpoints, default_endpoints, load_map
@@ -268,7 +269,14 @@ def plan_tasks(
     out = []
     for m in maps:
         try:
-            grid = load_map(m)
+            if isinstance(m, tuple):
+                m, grid = m
+                grid = np.asarray(grid)
+                if grid.ndim != 2 or not grid.size or not np.isin(grid, (0, 1)).all():
+                    raise MapError("a map must be a non-empty 2-D array of 0 and 1", file=str(m))
+                grid = grid.astype(np.int8)
+            else:
+                grid = load_map(m)
             d_start, d_goal = default_endpoints(grid)
             a = tuple(start) if start is not None else d_start
             b = tuple(goal) if goal is not None else d_goal

@@ -139,3 +139,25 @@ def test_peers_copy():
     assert len(want) == 21 + 10 + 4
     assert {k: {f: v for f, v in peers[k].items() if f in want[k]} for k in want} == want
     assert set(peers) == set(want)
+
+
+def test_plan_tasks_take_a_grid_drawn_in_memory(tmp_path):
+    """How a benchmark that draws its maps (the robustness benchmark) becomes a campaign: the
+    same grid in memory and in a file give the same row."""
+    import numpy as np
+
+    from dmfb.errors import InputError
+
+    grid = np.zeros((8, 8), dtype=bool)
+    grid[2:6, 3] = True
+    path = tmp_path / "m.txt"
+    path.write_text("\n".join("".join("1" if v else "0" for v in row) for row in grid) + "\n")
+    solvers = [("iaca", {"n_ants": 4, "n_iterations": 3})]
+    mem = cp.plan_tasks([("drawn", grid)], solvers, [0])
+    disk = cp.plan_tasks([str(path)], solvers, [0])
+    assert mem[0].problem == "drawn" and mem[0].problem_sha256 == disk[0].problem_sha256
+    a, b = cp.run_task(mem[0]), cp.run_task(disk[0])
+    assert a["status"] == "ok" and a["routes_sha256"] == b["routes_sha256"]
+    assert a["optimum"] == b["optimum"] and a["score"] >= a["optimum"]
+    with pytest.raises(InputError, match="0 and 1"):
+        cp.plan_tasks([("bad", np.full((3, 3), 0.5))], solvers, [0])
