@@ -15,6 +15,7 @@ Usage::
     python benchmarks/campaign_speed.py                         # all bundled, iaca+astar, 3 seeds
     python benchmarks/campaign_speed.py assays suite2 --seeds 0,1,2
     python benchmarks/campaign_speed.py assays --order parallel-first
+    python benchmarks/campaign_speed.py assays suite2 --whole       # no split assays
 
 Writes ``benchmarks/results/campaign_speed.json`` (``--out`` to change).
 """
@@ -33,6 +34,8 @@ from dmfb.io import atomic_write_text
 from scheduler import campaign as cp
 
 HERE = Path(__file__).resolve().parent
+QUIET = 1.5
+"""A 1-minute load average below this at the start counts as a quiet machine."""
 
 
 def machine() -> dict:
@@ -55,6 +58,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--order", choices=("sequential-first", "parallel-first"),
                     default="sequential-first")
+    ap.add_argument("--whole", action="store_true",
+                    help="on the cluster, run every task in one piece (no split assays)")
     ap.add_argument("--out", default=str(HERE / "results" / "campaign_speed.json"))
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -62,6 +67,10 @@ def main() -> None:
     tasks = cp.routing_tasks(args.problems, solvers, seeds)
     print(f"{len(tasks)} tasks: {' '.join(args.problems)} x {args.solvers} x seeds {seeds}; "
           f"machine {machine()}")
+    quiet = machine()["load"][0] < QUIET
+    if not quiet:
+        print(f"warning: load average {machine()['load'][0]} >= {QUIET}: other processes "
+              "share the cores, so the ratio measures them too")
     loads = {"before": machine()["load"]}
     runs = {}
     order = ["sequential", "parallel"]
@@ -72,7 +81,7 @@ def main() -> None:
             workers = 0 if mode == "sequential" else args.workers
             t0 = time.perf_counter()
             res = cp.run_campaign(tasks, Path(tmp) / f"{mode}.jsonl", workers=workers,
-                                  progress=False)
+                                  progress=False, split=not args.whole)
             wall = time.perf_counter() - t0
             runs[mode] = {"wall_s": round(wall, 2), "workers": res.workers,
                           "task_cpu_s": round(sum(r["cpu_s"] or 0 for r in res.rows), 2),
@@ -94,6 +103,7 @@ def main() -> None:
           f"{not diffs} ({len(diffs)} of {len(tasks)} differ{shown})")
     doc = {"problems": args.problems, "solvers": args.solvers, "seeds": seeds,
            "tasks": len(tasks), "workers": args.workers, "order": args.order,
+           "split": not args.whole, "quiet_at_start": quiet,
            "machine": machine(), "loads": loads, "ratio": round(ratio, 3),
            "identical_rows": not diffs, "differing": diffs,
            "sequential": {k: v for k, v in seq.items() if k != "rows"},
