@@ -68,35 +68,39 @@ def _kof(dr: np.ndarray, dc: np.ndarray) -> np.ndarray:
     return _K_OF[(dr + 1) * 3 + (dc + 1)]
 
 
-def _candidates(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> list[tuple]:
-    """Per split type, ``(k1, n1, k2, n2)`` arrays: leg 1 of n1 moves k1, then n2 moves k2.
+def _splits(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> tuple[np.ndarray, ...]:
+    """``(K1, N1, K2, N2)``, each of shape ``(split types, pairs)``: leg 1 of N1 moves K1,
+    then N2 moves K2, from one vertex to the other (displacement ``(dr, dc)``).
 
-    A leg of 0 moves is absent; invalid splits (wrong parity, no diagonals) get n1 = -1.
+    Split types: two orthogonal legs (row first, column first); with diagonals also a diagonal
+    and an orthogonal leg (either order) and two diagonal legs (either order). A leg of 0
+    moves is absent (its K may be -1); a split of the wrong parity gets N1 = -1.
     """
     sr, sc = np.sign(dr), np.sign(dc)
     adr, adc = np.abs(dr), np.abs(dc)
-    zero = np.zeros_like(dr)
-    kr, kc = _kof(sr, zero), _kof(zero, sc)
-    out = [(kr, adr, kc, adc), (kc, adc, kr, adr)]  # two orthogonal legs, either order
-    if diagonals:
+    kr = _K_OF[3 * sr + 4]  # _kof(sr, 0)
+    kc = _K_OF[sc + 4]  # _kof(0, sc)
+    if not diagonals:
+        rows = [(kr, kc), (adr, adc), (kc, kr), (adc, adr)]
+    else:
+        kd = _K_OF[3 * sr + sc + 4]  # _kof(sr, sc)
         m = np.minimum(adr, adc)
-        kd = _kof(sr, sc)
         ko = np.where(adr > adc, kr, kc)
         rest = np.abs(adr - adc)
-        out += [(kd, m, ko, rest), (ko, rest, kd, m)]
-        a, b = (dr + dc) // 2, (dr - dc) // 2  # a (1, 1) + b (1, -1) = (dr, dc)
-        even = (dr + dc) % 2 == 0
-        k1 = _kof(np.sign(a), np.sign(a))
-        k2 = _kof(np.sign(b), -np.sign(b))
-        n1 = np.where(even, np.abs(a), -1)
-        out += [(k1, n1, k2, np.abs(b)), (k2, np.where(even, np.abs(b), -1), k1, np.abs(a))]
-    return out
-
-
-def _splits(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> tuple[np.ndarray, ...]:
-    """:func:`_candidates` stacked: ``(K1, N1, K2, N2)``, each of shape ``(splits, pairs)``."""
-    legs = _candidates(dr, dc, diagonals)
-    return tuple(np.stack([leg[i] for leg in legs]) for i in range(4))
+        both = dr + dc
+        a, b = both // 2, (dr - dc) // 2  # a (1, 1) + b (1, -1) = (dr, dc)
+        odd = (both & 1) == 1
+        ka = _K_OF[4 * np.sign(a) + 4]  # _kof(sign a, sign a)
+        kb = _K_OF[2 * np.sign(b) + 4]  # _kof(sign b, -sign b)
+        aa, ab = np.abs(a), np.abs(b)
+        rows = [
+            (kr, kc, kd, ko, ka, kb),
+            (adr, adc, m, rest, np.where(odd, -1, aa), np.where(odd, -1, ab)),
+            (kc, kr, ko, kd, kb, ka),
+            (adc, adr, rest, m, ab, aa),
+        ]
+    t = len(rows[0])
+    return tuple(np.concatenate(r).reshape(t, -1) for r in rows)
 
 
 _TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -174,12 +178,11 @@ def straighten_many(
         np.not_equal(mvx[:, 1:], mvx[:, :-1], out=flag[:, 1:])
         vflat = np.flatnonzero(flag)  # padded flat positions of the vertices, row by row
         nvs = flag.sum(axis=1).tolist()
-        ia_l, ib_l, ga_l, nv_l, row_l, seg = [], [], [], [], [], []
+        ia_l, ib_l, ga_l, nv_l, row_l = [], [], [], [], []
         vb = 0
         total = 0
         for j in range(k):
             ia, ib = _pairs(nvs[j])
-            seg.append((total, total + ia.size))
             total += ia.size
             if ia.size:
                 ia_l.append(ia)
@@ -205,17 +208,18 @@ def straighten_many(
         cu = cellf[u]
         has1, has2 = N1 > 0, N2 > 0
         ok = (N1 >= 0) & (has1 | has2)
+        # a leg of N <= 0 moves passes the ray test whatever its K (rays are >= 0)
         k1c = np.maximum(K1, 0)
-        ok &= ~has1 | (ray_flat[k1c * n + cu] >= N1)
+        ok &= ray_flat[k1c * n + cu] >= N1
         # where leg 1 is too long the corner may lie off the map: look up cell 0 there
-        corner = np.where(ok, cu + np.where(has1, N1, 0) * _STEPS(w)[k1c], 0)
-        ok &= ~has2 | (ray_flat[np.maximum(K2, 0) * n + corner] >= N2)
+        corner = np.where(ok, cu + N1 * _STEPS(w)[k1c], 0)
+        ok &= ray_flat[np.maximum(K2, 0) * n + corner] >= N2
         first = np.where(has1, K1, K2)
         last = np.where(has2, K2, K1)
         # (bool arrays: + would be a logical or, hence the integer sum)
         turns = np.add(has1 & has2, (k_in >= 0) & (k_in != first), dtype=np.int64)
         turns += (k_out >= 0) & (k_out != last)
-        length = np.where(has1, N1, 0) * _COSTS[K1] + np.where(has2, N2, 0) * _COSTS[K2]
+        length = np.maximum(N1, 0) * _COSTS[K1] + N2 * _COSTS[K2]
         gain = np.where(ok, old - (x * length + y * turns), 0.0)
         best_gain = np.zeros(IA.size)
         best_type = np.full(IA.size, -1)
@@ -223,25 +227,28 @@ def straighten_many(
             better = gain[t] > best_gain + 1e-9
             best_gain[better] = gain[t][better]
             best_type[better] = t
-        pick = np.maximum(best_type, 0)
-        cols = np.arange(IA.size)
-        sel = [K1[pick, cols], N1[pick, cols], K2[pick, cols], N2[pick, cols]]
-        # the pairs of row j sit at seg[j] in the pair arrays, its cells at j * mp
-        u_loc = (u - np.repeat(np.array(row_l) * mp, sizes)).tolist()
-        v_loc = (v - np.repeat(np.array(row_l) * mp, sizes)).tolist()
-        k1s, n1s, k2s, n2s = (s.tolist() for s in sel)
+        # the improving pairs, row by row, best first (ties: in pair order, a stable sort)
+        imp = np.flatnonzero(best_gain > 1e-9)
+        if imp.size == 0:
+            active = []
+            break
+        row_of = np.repeat(np.asarray(row_l), sizes)[imp]
+        order = imp[np.lexsort((-best_gain[imp], row_of))]
+        bt = best_type[order]
+        shift = np.repeat(np.asarray(row_l) * mp, sizes)[order]
+        cand = list(zip(
+            (u[order] - shift).tolist(), (v[order] - shift).tolist(), K1[bt, order].tolist(),
+            np.maximum(N1[bt, order], 0).tolist(), K2[bt, order].tolist(),
+            N2[bt, order].tolist(), strict=True,
+        ))
+        ends = np.cumsum(np.bincount(row_of, minlength=k)).tolist()
         still = []
         for j, i in enumerate(active):
-            lo, hi = seg[j]
+            lo, hi = (ends[j - 1] if j else 0), ends[j]
             if hi == lo:
                 continue
-            bg = best_gain[lo:hi]
-            order = np.argsort(-bg, kind="stable")
-            order = order[bg[order] > 1e-9]
-            if order.size == 0:
-                continue
             path = out[i]
-            taken = _take(path, order[:256] + lo, u_loc, v_loc, k1s, n1s, k2s, n2s, step_of)
+            taken = _take(path, cand[lo: min(hi, lo + 256)], step_of)
             if not taken:
                 continue
             new: list[int] = []
@@ -275,24 +282,22 @@ def straighten_many(
     return out
 
 
-def _take(path, order, u_loc, v_loc, k1s, n1s, k2s, n2s, step_of) -> list:
-    """The best replacements of one pass (``order``: pair indices, best first) that can be
-    applied together, as ``(u, v, middle cells)`` sorted by ``u``.
+def _take(path: list[int], cand: list[tuple], step_of: list[int]) -> list:
+    """The best replacements of one pass that can be applied together, as ``(u, v, middle
+    cells)`` sorted by ``u``; ``cand``: ``(u, v, k1, n1, k2, n2)`` of the improving pairs,
+    best first.
 
     Their stretches are strictly apart (the turn at a shared vertex depends on both) and
     their new cells meet neither the kept path nor each other: then the gains add up and the
     result is a simple path.
     """
-    p = len(path)
     index = {c: t for t, c in enumerate(path)}
     taken: list[tuple[int, int, list[int]]] = []
     claimed: set[int] = set()
-    occupied = bytearray(p)
-    for jj in order.tolist():
-        uj, vj = u_loc[jj], v_loc[jj]
+    occupied = bytearray(len(path))
+    for uj, vj, k1, n1, k2, n2 in cand:
         if 1 in occupied[uj: vj + 1]:
             continue
-        k1, n1, k2, n2 = k1s[jj], max(n1s[jj], 0), k2s[jj], max(n2s[jj], 0)
         s1, s2 = step_of[k1], step_of[k2]
         c0 = path[uj]
         corner = c0 + s1 * n1

@@ -12,9 +12,45 @@ from hypothesis import strategies as st
 from aco.grid import Environment, environment
 from aco.heuristics import MOVES8
 from aco.iaca import IACA
-from aco.localsearch import _candidates, _kof, rays, straighten, straighten_many
+from aco.localsearch import rays, straighten, straighten_many
 
-_COSTS = np.array([np.sqrt(2.0) if (dr and dc) else 1.0 for dr, dc in MOVES8])
+_COST = [np.sqrt(2.0) if (dr and dc) else 1.0 for dr, dc in MOVES8]
+
+# move index of a unit step (dr, dc), by (dr + 1) * 3 + (dc + 1); -1 for (0, 0)
+_K_OF = np.full(9, -1, dtype=np.int64)
+for _k, (_dr, _dc) in enumerate(MOVES8.tolist()):
+    _K_OF[(_dr + 1) * 3 + (_dc + 1)] = _k
+_COSTS = np.array(_COST)
+
+
+def _kof(dr: np.ndarray, dc: np.ndarray) -> np.ndarray:
+    """Move index of the unit steps ``(dr, dc)`` (entries in -1..1; -1 for no move)."""
+    return _K_OF[(dr + 1) * 3 + (dc + 1)]
+
+
+def _candidates(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> list[tuple]:
+    """Per split type, ``(k1, n1, k2, n2)`` arrays: leg 1 of n1 moves k1, then n2 moves k2.
+
+    A leg of 0 moves is absent; invalid splits (wrong parity, no diagonals) get n1 = -1.
+    """
+    sr, sc = np.sign(dr), np.sign(dc)
+    adr, adc = np.abs(dr), np.abs(dc)
+    zero = np.zeros_like(dr)
+    kr, kc = _kof(sr, zero), _kof(zero, sc)
+    out = [(kr, adr, kc, adc), (kc, adc, kr, adr)]  # two orthogonal legs, either order
+    if diagonals:
+        m = np.minimum(adr, adc)
+        kd = _kof(sr, sc)
+        ko = np.where(adr > adc, kr, kc)
+        rest = np.abs(adr - adc)
+        out += [(kd, m, ko, rest), (ko, rest, kd, m)]
+        a, b = (dr + dc) // 2, (dr - dc) // 2  # a (1, 1) + b (1, -1) = (dr, dc)
+        even = (dr + dc) % 2 == 0
+        k1 = _kof(np.sign(a), np.sign(a))
+        k2 = _kof(np.sign(b), -np.sign(b))
+        n1 = np.where(even, np.abs(a), -1)
+        out += [(k1, n1, k2, np.abs(b)), (k2, np.where(even, np.abs(b), -1), k1, np.abs(a))]
+    return out
 
 
 def reference_straighten(
