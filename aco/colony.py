@@ -117,14 +117,15 @@ def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, ...]:
     """The walk's static tables for ``env`` and ``n_ants`` ants (cached for the last few).
 
     States are ``cell * 9 + label`` (label 0 = no previous move, else move ``k + 1``), plus
-    the parked state ``Z = n_cells * 9`` of ants that are done. Row ``s`` of the returned
-    ``(Z + 1, 18)`` table is ``tabu[s]`` then ``nxt[s]``; the second table returned is
-    ``tabu[:, :8]``, the third the least number of moves from each state's cell to the goal
-    (-1 for Z), the fourth the walk's ``free`` buffer. ``nxt[s, k]`` is the state
-    after move ``k`` from state ``s``: ``GOAL = Z + 1`` into the goal, ``DEAD = Z + 2`` for
-    the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``. ``tabu[s]`` holds the
-    offsets into the per-walk ``free`` array (layout ``cell * n_ants + ant``, ant added at
-    run time) of the eight neighbours and, in column 8, of the cell itself.
+    the parked state ``Z = n_cells * 9`` of ants that are done; the tables are per *cell*
+    (every label of a cell has the same row), indexed by ``state // 9`` (``n_cells`` for Z).
+    Row ``c`` of the returned ``(n_cells + 1, 18)`` table is ``tabu[c]`` then ``nxt[c]``;
+    the second table returned is ``tabu[:, :8]``, the third the least number of moves from
+    each cell to the goal (-1 for Z), the fourth the walk's ``free`` buffer (bool).
+    ``nxt[c, k]`` is the state after move ``k`` from cell ``c``: ``GOAL = Z + 1`` into the
+    goal, ``DEAD = Z + 2`` for the pseudo-move ``k = 8`` (no allowed move), ``Z`` from ``Z``.
+    ``tabu[c]`` holds the offsets into the per-walk ``free`` array (layout ``cell * n_ants +
+    ant``, ant added at run time) of the eight neighbours and, in column 8, of the cell itself.
     """
     key = (id(env), n_ants)
     hit = _TABLES.get(key)
@@ -134,49 +135,53 @@ def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, ...]:
     z = n * 9
     nbr = env.nbr
     goal = env.flat(env.goal)
-    cell_of = np.repeat(np.arange(n), 9)
-    nxt = np.empty((z + 1, 9), dtype=np.int64)
-    nxt[:z, :8] = nbr[cell_of] * 9 + np.arange(1, 9)[None, :]
-    nxt[:z, :8][nbr[cell_of] == goal] = z + 1
-    nxt[:z, :8][nbr[cell_of] == n] = z + 2  # illegal: weight 0, never drawn
-    nxt[:z, 8] = z + 2
-    nxt[z] = z
-    tabu = np.empty((z + 1, 9), dtype=np.int64)
-    tabu[:z, :8] = nbr[cell_of] * a  # the sentinel cell n maps to an always-zero block
-    tabu[:z, 8] = cell_of * a
-    tabu[z, :8] = (n + 1) * a  # parked ants: a block of ones (their one move stays open)
-    tabu[z, 8] = (n + 2) * a  # ... and a scratch block for their "visited" marks
-    table = np.concatenate([tabu, nxt], axis=1)  # one gather serves both
+    table = np.empty((n + 1, 18), dtype=np.int64)  # tabu then nxt: one gather serves both
+    table[:n, :8] = nbr * a  # the sentinel cell n maps to an always-zero block
+    table[:n, 8] = np.arange(n) * a
+    nxt = table[:n, 9:17]
+    nxt[:] = nbr * 9 + np.arange(1, 9)[None, :]
+    nxt[nbr == goal] = z + 1
+    nxt[nbr == n] = z + 2  # illegal: weight 0, never drawn
+    table[:n, 17] = z + 2
+    table[n, :8] = (n + 1) * a  # parked ants: a block of ones (their one move stays open)
+    table[n, 8] = (n + 2) * a  # ... and a scratch block for their "visited" marks
+    table[n, 9:] = z
     if len(_TABLES) >= 8:
         _TABLES.clear()
-    tabu8 = np.ascontiguousarray(tabu[:, :8])  # for the backtracking scans
-    togo = np.append(np.repeat(moves_to_goal(env), 9), -1)  # parked ants: never doomed
-    free = np.ones((n + 3) * a)  # the tabu buffer, refilled by each walk (no fresh pages)
+    tabu8 = np.ascontiguousarray(table[:, :8])  # for the backtracking scans
+    togo = np.append(moves_to_goal(env), -1)  # parked ants: never doomed
+    free = np.ones((n + 3) * a, dtype=bool)  # the tabu buffer, refilled by each walk
     _TABLES[key] = (env, table, tabu8, togo, free)
     return table, tabu8, togo, free
 
 
 def moves_to_goal(env: Environment) -> np.ndarray:
     """The least number of moves from each cell to the goal (breadth-first search over the
-    reversed move graph); ``n_cells`` (more than any path has) where the goal is unreachable."""
+    reversed move graph); ``n_cells`` (more than any path has) where the goal is unreachable.
+
+    Each level looks only at the predecessors of the level before (``rev[j, k]``: the cell
+    whose move ``k`` leads to ``j``), so the search is linear in the cells.
+    """
     n = env.n_cells
-    dist = np.full(n, n, dtype=np.int64)
+    nbr = env.nbr
+    rev = np.full((n + 1, 8), n, dtype=np.int64)
+    src = np.arange(n)
+    for k in range(8):
+        ok = nbr[:, k] < n
+        rev[nbr[ok, k], k] = src[ok]
+    dist = np.full(n + 1, n, dtype=np.int64)
+    dist[n] = -1  # the sentinel: never a new cell
     goal = env.flat(env.goal)
     dist[goal] = 0
-    seen = np.zeros(n + 1, dtype=bool)
-    seen[goal] = True
-    frontier = np.zeros(n + 1, dtype=bool)
-    frontier[goal] = True
+    frontier = np.array([goal], dtype=np.int64)
     level = 0
-    while True:
+    while frontier.size:
         level += 1
-        reach = frontier[env.nbr].any(axis=1) & ~seen[:n]
-        if not reach.any():
-            return dist
-        dist[reach] = level
-        seen[:n] |= reach
-        frontier[:] = False
-        frontier[:n] = reach
+        cand = rev[frontier].ravel()
+        cand = np.unique(cand[dist[cand] == n])
+        dist[cand] = level
+        frontier = cand
+    return dist[:n]
 
 
 def walk(
@@ -240,7 +245,6 @@ def walk(
         if alpha != 1.0:
             tau_rows = tau_rows**alpha
         tau_rows = np.concatenate([tau_rows, np.ones((1, 8))])
-        cell_of = _cell_of_state(n)
     else:
         weights = edge_weights(tau, eta, env.nbr, alpha, heading_dependent)
         if not heading_dependent:
@@ -254,8 +258,8 @@ def walk(
     states = np.zeros((na, width), dtype=np.int64)
     states[:, 0] = start * 9
     sflat = states.reshape(-1)
-    free.fill(1.0)
-    free[n * na:(n + 1) * na] = 0.0  # the sentinel: illegal moves look like visited cells
+    free.fill(True)
+    free[n * na:(n + 1) * na] = False  # the sentinel: illegal moves look like visited cells
     lanes = np.arange(na)
     lane_col = lanes[:, None]
     base = lanes * width
@@ -285,7 +289,7 @@ def walk(
     row_flat = row.reshape(-1)
     tb = row[:, :9]
     own = row[:, 8]
-    mask = np.empty((na, 9))
+    mask = np.empty((na, 9), dtype=bool)
     mask8 = mask[:, :8]
     u = np.empty(na)
     u_col = u[:, None]
@@ -304,10 +308,11 @@ def walk(
     maxred, accumulate = np.maximum.reduce, np.add.accumulate
     multiply, less_equal, popcount, add = np.multiply, np.less_equal, np.bitwise_count, np.add
     take_w, take_row, take_free, take_next = weights.take, table.take, free.take, row_flat.take
+    cidx = np.empty(na, dtype=np.int64)  # the ants' cells, state // 9 (n_cells for Z)
+    floor_divide = np.floor_divide
     if split:
-        cidx = np.empty(na, dtype=np.int64)
         tw = np.empty((na, 8))
-        take_cell, take_tau = cell_of.take, tau_rows.take
+        take_tau = tau_rows.take
     backtrack = trap == "backtrack"
     steps = 0
     while n_alive and steps < limit:
@@ -319,13 +324,13 @@ def walk(
                 greedy = rng.random((chunk, na)) < q0
         steps += 1
         take_w(ph, 0, w, "clip")
+        floor_divide(ph, 9, cidx)
         if split:
-            take_cell(ph, None, cidx, "clip")
             take_tau(cidx, 0, tw, "clip")
             w *= tw
-        take_row(ph, 0, row, "clip")
+        take_row(cidx, 0, row, "clip")
         tb += lane_col
-        free[own] = 0.0  # the ant's own cell joins its tabu list
+        free[own] = False  # the ant's own cell joins its tabu list
         take_free(tb, None, mask, "clip")
         w *= mask8
         accumulate(w, 1, None, cum)  # the cumulative weights (cumsum has a Python wrapper)
@@ -357,7 +362,7 @@ def walk(
         if steps % 8 == 0 and steps < limit:
             # ants that cannot reach the goal in the steps left will be abandoned anyway:
             # stop them now (the other ants' draws do not depend on who is walking)
-            doomed = (togo.take(ph) > limit - steps).nonzero()[0]
+            doomed = (togo.take(ph // 9) > limit - steps).nonzero()[0]
             if doomed.size:
                 depth[doomed] = at[doomed] - base[doomed]
                 alive[doomed] = False
@@ -386,15 +391,6 @@ def _padded_eta(eta: np.ndarray) -> np.ndarray:
         _PADDED.clear()
     _PADDED[id(eta)] = (eta, out)
     return out
-
-
-def _cell_of_state(n: int) -> np.ndarray:
-    """The cell of each state ``cell * 9 + label``; ``n`` (the ones row) for Z."""
-    hit = _PADDED.get(("cells", n))
-    if hit is None:
-        hit = np.append(np.repeat(np.arange(n), 9), n)
-        _PADDED[("cells", n)] = hit
-    return hit
 
 
 def _local_update(tau, weights, eta, ph, k, z, alpha, xi, tau0) -> None:
@@ -440,7 +436,7 @@ def _events(
                 j = -1
                 for lo, hi in ((max(top - 4, 0), top), (0, max(top - 4, 0))):
                     if hi > lo:
-                        rows = tabu8.take(stack[lo:hi], 0, None, "clip")
+                        rows = tabu8.take(stack[lo:hi] // 9, 0, None, "clip")
                         rows += a
                         nz = free.take(rows.reshape(-1), None, None, "clip").nonzero()[0]
                         if nz.size:  # open (cell, move) pairs; the deepest cell is the last
