@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from aco.baselines import AntColonySystem, AntSystem
 from aco.colony import walk
@@ -138,3 +140,38 @@ def test_bad_parameters_and_unreachable_goal():
     wall = parse_map("0 1 0\n0 1 0\n0 1 0")
     with pytest.raises(Unreachable):
         IACA(n_ants=2, n_iterations=1).plan(wall, seed=0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.integers(0, 10_000), st.integers(2, 14), st.integers(2, 14), st.floats(0.0, 0.5),
+    st.booleans(), st.sampled_from([4, 8]),
+)
+def test_moves_to_goal_is_a_breadth_first_search(seed, h, w, density, cut, conn):
+    from collections import deque
+
+    from aco.colony import moves_to_goal
+    from aco.grid import neighbours
+
+    grid = np.random.default_rng(seed).random((h, w)) < density
+    grid[-1, -1] = False
+    env = environment(grid, (0, 0) if not grid[0, 0] else (h - 1, w - 1), (h - 1, w - 1),
+                      corner_cutting=cut, connectivity=conn)
+    # a plain BFS backwards from the goal over the predecessors found with the move rule
+    pred: dict = {}
+    for r in range(h):
+        for c in range(w):
+            if not grid[r, c]:
+                for nxt, _k, _d in neighbours(grid, (r, c), corner_cutting=cut,
+                                              connectivity=conn):
+                    pred.setdefault(nxt, []).append((r, c))
+    dist = {env.goal: 0}
+    queue = deque([env.goal])
+    while queue:
+        cell = queue.popleft()
+        for p in pred.get(cell, []):
+            if p not in dist:
+                dist[p] = dist[cell] + 1
+                queue.append(p)
+    expected = [dist.get(env.cell(i), env.n_cells) for i in range(env.n_cells)]
+    assert moves_to_goal(env).tolist() == expected
