@@ -3,7 +3,8 @@
 An :class:`Actuation` is a 0/1 matrix ``on[cycle, y, x]`` plus the droplets the chip
 takes in (``dispenses``: a droplet appears at a port cell *before* a cycle's row is
 applied) and gives out (``outputs``: the droplet on a port cell leaves before that
-cycle's row). :func:`replay` plays it on a simple electrowetting model, independent of
+cycle's row; several outputs at one cell and cycle are droplets that merged there).
+:func:`replay` plays it on a simple electrowetting model, independent of
 whatever produced it: each cycle a droplet at cell ``c`` looks at the electrodes that are
 on among ``c`` and its four neighbours (an electrode that is the only one lit next to
 another droplet, or under it, belongs to that droplet):
@@ -114,7 +115,8 @@ def replay(act: Actuation, start: list[Cell] | None = None) -> Replay:
     contacts: list[tuple[int, Cell, Cell]] = []
     w, h = act.width, act.height
     for k in range(act.cycles):
-        for cell in removes.get(k, []):
+        # Several outputs at one port and cycle: droplets that merged on it leave together.
+        for cell in dict.fromkeys(removes.get(k, [])):
             if cell in drops:
                 drops = [d for d in drops if d != cell]
             else:

@@ -6,12 +6,15 @@ returns every broken rule as one line (an empty list means the flow is accepted)
 
 * **schedule**: durations, dependencies, each operation on a resource that can run it
   (its fluid's reservoir, a detector site, an output port), no two operations holding a
-  resource at once (a resource is held from an operation's start until its last droplet
-  leaves), active sites a segregation ring apart;
+  reservoir or site at once (held from an operation's start until its last droplet
+  leaves; an output port absorbs any number of droplets), active sites a segregation
+  ring apart;
 * **routing**: one subproblem per boundary where droplets move; each consumer's net ends at
   its site port (or output port) and starts where its producers left the droplets;
   waiting droplets stay put; running modules plus ring are blockages; the routes pass
-  :func:`dmfb.validate.validate` within each step's timing constraint;
+  :func:`dmfb.validate.validate` within each step's timing constraint (a droplet that
+  reaches an output port, the classic format's shared sink ``W``, leaves the chip the
+  cycle after);
 * **actuation**: the replay has no errors and, cycle by cycle, moves the droplets exactly
   along the routes; between routing phases droplets stay on sites that hold them or on
   ports; the only droplets that touch are two that a net merges; all leave by the end.
@@ -52,7 +55,7 @@ def check_flow(assay: Assay, arch: Architecture, schedule: Schedule, problem: Pr
 def _hold(assay: Assay, schedule: Schedule, n: str) -> int:
     v = schedule.slots[n]
     if assay.op(n).kind == OUTPUT:
-        return v.start + 1
+        return v.start  # a port absorbs droplets (any number, as a waste reservoir does)
     return max([v.end] + [schedule.slots[c].start for c in assay.children(n)])
 
 
@@ -90,7 +93,8 @@ def _check_schedule(assay: Assay, arch: Architecture, schedule: Schedule) -> lis
                        f"{p} is ready at {sl[p].end}")
     held: dict[str, list[tuple[int, int, str]]] = {}
     for n, v in sl.items():
-        held.setdefault(v.resource, []).append((v.start, _hold(assay, schedule, n), n))
+        if assay.op(n).kind != OUTPUT:
+            held.setdefault(v.resource, []).append((v.start, _hold(assay, schedule, n), n))
     for r, ivs in held.items():
         ivs.sort()
         for (a1, b1, n1), (a2, b2, n2) in zip(ivs, ivs[1:], strict=False):
@@ -223,13 +227,15 @@ def _check_actuation(assay: Assay, arch: Architecture, schedule: Schedule, probl
                 rs = [d for d in ss.droplets if d.net == net.name]
                 if len(rs) == 2:
                     pairs.append(rs)
+        drains = {net.name for net in sub.nets if net.to_waste}
         want_len = max((d.arrival for d in ss.droplets), default=0)
         if length != want_len:
             out.append(f"actuation: {label}: {length} cycles, the routes take {want_len}")
         for r in range(1, length + 1):
             g = first + r - 1
             routing_rows.add(g)
-            want = {d.at(r) for d in ss.droplets}
+            # A droplet bound for an output port (sink W) has left the cycle after arriving.
+            want = {d.at(r) for d in ss.droplets if not (d.net in drains and d.arrival < r)}
             got = set(rep.positions[g])
             stray = [c for c in got - want if not any(b.contains(c) for b in running)]
             if not want <= got or stray:
@@ -239,6 +245,13 @@ def _check_actuation(assay: Assay, arch: Architecture, schedule: Schedule, probl
             for a, b in pairs:
                 pa, pb = a.at(r), b.at(r)
                 allowed.add((g, min(pa, pb), max(pa, pb)))
+            # Droplets bound for one output port may touch in the 3 x 3 box around it (the
+            # routing validator's shared-sink rule): they end in one reservoir.
+            near = [d.at(r) for d in ss.droplets if d.net in drains and d.arrival >= r
+                    and max(abs(d.at(r)[0] - d.sink[0]), abs(d.at(r)[1] - d.sink[1])) <= 1]
+            for i, pa in enumerate(near):
+                for pb in near[i + 1:]:
+                    allowed.add((g, min(pa, pb), max(pa, pb)))
     for g, a, b in rep.contacts:
         if (g, min(a, b), max(a, b)) not in allowed:
             out.append(f"actuation: cycle {g}: droplets at {a} and {b} touch (accidental merge)")

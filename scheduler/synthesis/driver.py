@@ -18,9 +18,11 @@ from dmfb.model import Problem, Solution, Subproblem, SubproblemSolution
 from scheduler.synthesis.flow import build_actuation, routing_steps
 from scheduler.synthesis.schedule import cpsat_schedule, list_schedule
 
-__all__ = ["DEADLINES", "SCHEDULERS", "Synthesis", "synthesize"]
+__all__ = ["CROWD", "DEADLINES", "SCHEDULERS", "Synthesis", "synthesize"]
 
 SCHEDULERS = ("cpsat", "list")
+CROWD = 4
+"""The binding's distance penalty for each busy site next to a candidate site (cells)."""
 DEADLINES = (20, 50, 100)
 """Timing constraints tried in turn for a step's routing (100 = one schedule second)."""
 
@@ -112,16 +114,17 @@ def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
     # Aligning transfers on fewer boundaries saves routing cycles but crowds some steps;
     # when a step cannot be routed, the list schedule is taken if it is as short, then the
     # CP-SAT schedule without the alignment, then the list schedule in any case.
-    tries: list[int | None] = [10, 0, None]
+    # The binding first keeps sites next to busy ones free (``crowd``: lanes stay open).
+    tries: list[tuple[int, int] | None] = [(10, CROWD), (10, 0), (0, 0), None]
     first: Schedule | None = None
     k = 0
     while k < len(tries):
-        weight = tries[k]
+        what = tries[k]
         k += 1
         c0 = time.process_time()
-        if scheduler == "cpsat" and weight is not None:
+        if scheduler == "cpsat" and what is not None:
             sched = cpsat_schedule(assay, arch, max_time=max_time, seed=seed,
-                                   step_weight=weight)
+                                   step_weight=what[0], crowd=what[1])
         else:
             sched = list_schedule(assay, arch)
         c1 = time.process_time()
@@ -145,9 +148,10 @@ def synthesize(assay: Assay, arch: Architecture, *, scheduler: str = "cpsat",
         if first is None:
             first = sched
             if list_schedule(assay, arch).makespan <= sched.makespan:
-                tries = [10, None, 0]
+                tries = [tries[0], None, *tries[1:-1]]
     if scheduler == "cpsat":
-        sched.method += f" (step weight {weight})" if weight is not None else " (fallback)"
+        sched.method += (f" (step weight {what[0]}, crowd {what[1]})" if what is not None
+                         else " (fallback)")
     problem = Problem(name, arch.width, arch.height, tuple(subs),
                       timing_constraint=max(deadlines, default=DEADLINES[0]),
                       source=f"synthesis:{assay.name}")

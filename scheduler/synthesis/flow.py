@@ -37,7 +37,7 @@ from dmfb.bioassay import (
     Schedule,
     Site,
 )
-from dmfb.model import Cell, Net, Rect, Solution, Subproblem
+from dmfb.model import WASTE, Cell, Net, Rect, Solution, Subproblem
 
 __all__ = ["build_actuation", "motion", "place", "routing_steps"]
 
@@ -98,8 +98,9 @@ def routing_steps(assay: Assay, arch: Architecture, schedule: Schedule
         nets = []
         for c in sorted(moving, key=lambda c: list(kind).index(c)):
             edges = moving[c]
-            sink_name = "W" if kind[c] == OUTPUT and sl[c].resource.startswith("waste") \
-                else f"in_{_name(c)}"
+            # An output port absorbs droplets like a waste reservoir: the classic format's
+            # shared sink W, which several droplets of one step may reach.
+            sink_name = WASTE if kind[c] == OUTPUT else f"in_{_name(c)}"
             nets.append(Net(f"to_{_name(c)}", tuple(out_cell[e] for e in edges), in_cell[c],
                             tuple(f"from_{_name(e[0])}" for e in edges), sink_name))
         for p, c in waiting:
@@ -177,12 +178,14 @@ def build_actuation(assay: Assay, arch: Architecture, schedule: Schedule,
             length = max((d.arrival for d in sol.droplets), default=0)
             held = running_at(t)
             first = len(rows)
+            # A droplet leaves through its output port the cycle after it reaches it.
+            gone = [d for d in sol.droplets
+                    if any(n.name == d.net and n.to_waste for n in sub.nets)]
             for k in range(1, length + 1):
-                rows.append(sorted({d.at(k) for d in sol.droplets} | set(held)))
+                rows.append(sorted({d.at(k) for d in sol.droplets
+                                    if not (d in gone and d.arrival < k)} | set(held)))
             phases.append((first, length, f"route t={t} subproblem={sub.index}"))
-        for n, v in sl.items():
-            if kind[n] == OUTPUT and v.start == t:
-                outputs.append((len(rows), sl_port(arch, v.resource)))
+            outputs += sorted((first + d.arrival, d.sink) for d in gone)
         if t == makespan:
             break
         first = len(rows)
@@ -203,7 +206,3 @@ def build_actuation(assay: Assay, arch: Architecture, schedule: Schedule,
             on[k, y, x] = 1
     return Actuation(arch.width, arch.height, on, dispenses, outputs, phases, clock)
 
-
-def sl_port(arch: Architecture, name: str) -> Cell:
-    """The port cell of reservoir ``name``."""
-    return next(arch.port(r) for r in arch.reservoirs if r.name == name)

@@ -2,8 +2,9 @@
 
 Time is in whole seconds. An operation runs ``[start, end)`` on one resource: a reservoir
 of its fluid (DISPENSE, ``arch.dispense_s``), a module site (MIX, SPLIT, DILUTE, DETECT,
-HEAT: the node's duration) or an output port (OUTPUT: it ends when its droplet arrives,
-and holds the port for 1 s so that two droplets never share the port cell). A droplet
+HEAT: the node's duration) or an output port (OUTPUT: it ends when its droplet arrives;
+a port absorbs any number of droplets, as a waste reservoir does, so an output holds
+nothing). A droplet
 waits where it was made, so every operation *holds* its resource until its last droplet
 has left (``hold`` = the latest start of its consumers); a consumer may run on the site
 its producer holds (the droplet stays).
@@ -78,8 +79,8 @@ def _heads_tails(assay: Assay, d: dict[str, int]) -> tuple[dict[str, int], dict[
 
 
 def lower_bounds(assay: Assay, arch: Architecture) -> dict[str, int]:
-    """Lower bounds on the makespan: ``critical_path``, ``reservoirs``, ``sites``,
-    ``outputs`` and their maximum ``best``."""
+    """Lower bounds on the makespan: ``critical_path``, ``reservoirs``, ``sites`` and their
+    maximum ``best``."""
     d = durations(assay, arch)
     head, tail = _heads_tails(assay, d)
     ops = assay.ops()
@@ -103,11 +104,7 @@ def lower_bounds(assay: Assay, arch: Architecture) -> dict[str, int]:
             work = sum(d[o.id] for o in members)
             site_bound = max(site_bound, min(head[o.id] for o in members)
                              + math.ceil(work / sizes[g]) + min(tail[o.id] for o in members))
-    outs = sorted(head[o.id] for o in ops if o.kind == OUTPUT)
-    m = max(1, len(arch.outputs()))
-    k = len(outs)
-    out_bound = max((r + math.ceil((k - j) / m) - 1 for j, r in enumerate(outs)), default=0)
-    bounds = {"critical_path": cp, "reservoirs": res, "sites": site_bound, "outputs": out_bound}
+    bounds = {"critical_path": cp, "reservoirs": res, "sites": site_bound}
     bounds["best"] = max(bounds.values())
     return bounds
 
@@ -170,10 +167,7 @@ def list_schedule(assay: Assay, arch: Architecture) -> Schedule:
                         return False
                 return True
 
-            if kind[n] == OUTPUT:
-                opts = [r for r in cand[n] if not any(a <= t < b for a, b in busy[r])]
-            else:
-                opts = [r for r in cand[n] if usable(r)]
+            opts = cand[n] if kind[n] == OUTPUT else [r for r in cand[n] if usable(r)]
             if not opts:
                 continue
             res = min(opts, key=lambda r: (0 if holders[r] else 1,
@@ -202,8 +196,7 @@ def list_schedule(assay: Assay, arch: Architecture) -> Schedule:
                     slots[p].hold = t
                     holders[slots[p].resource].discard(p)
             if kind[n] == OUTPUT:
-                slots[n] = Slot(n, t, t, t + 1, res)
-                busy[res].append((t, t + 1))
+                slots[n] = Slot(n, t, t, t, res)
             else:
                 slots[n] = Slot(n, t, t + d[n], t + d[n], res)
                 holders[res].add(n)
@@ -263,6 +256,11 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
     chosen: dict[str, str] = {}
     last: dict[str, list[tuple[int, int, str]]] = {r: [] for r in cells}
 
+    def swap(r: str, n: str, a: int) -> int:
+        if r not in rects:
+            return 0
+        return int(any(b2 == a and n not in assay.children(q) for _, b2, q in last[r]))
+
     def free(r: str, a: int, b: int) -> bool:
         return all(b2 <= a or b <= a2 for a2, b2, _ in last[r])
 
@@ -275,7 +273,8 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
 
         for n in sorted(group, key=lambda n: (start[n], chained(n), topo[n])):
             a, b = start[n], max(hold[n], start[n] + 1)
-            opts = [r for r in cand[n] if free(r, a, b)]
+            # An output port absorbs droplets: any number of outputs may share it.
+            opts = [r for r in cand[n] if kind[n] == OUTPUT or free(r, a, b)]
             if not opts:
                 raise InputError(f"assay {assay.name}: no free resource for node {n} at "
                                  f"{a} s (the schedule overbooks its resources)")
@@ -290,12 +289,16 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
                          for p in assay.parents(n) if kind[p] == DISPENSE
                          for r0 in [cand[n][0]]]
                 held = {chosen[p] for p in inner if hold[p] == a}
+            # A site whose droplet leaves for elsewhere as this operation starts makes the two
+            # transfers cross at its port: taken only when no other site is free.
             r = min(opts, key=lambda r: (0 if r in held else 1,
+                                         swap(r, n, a),
                                          sum(_dist(c, cells[r]) for c in near)
                                          + crowd * busy_near(r, a, b),
                                          cand[n].index(r)))
             chosen[n] = r
-            last[r].append((a, b, n))
+            if kind[n] != OUTPUT:
+                last[r].append((a, b, n))
     return chosen
 
 
@@ -339,11 +342,12 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
             m.Add(s[c] >= s[n] + d[n])
         m.Add(mk >= s[n] + d[n])
         if kind[n] == OUTPUT:
-            h[n] = m.NewIntVar(head[n] + 1, horizon + 1, f"h{n}")
-            m.Add(h[n] == s[n] + 1)
-        else:
-            h[n] = m.NewIntVar(head[n] + d[n], horizon, f"h{n}")
-            m.AddMaxEquality(h[n], [s[c] for c in assay.children(n)])
+            h[n] = s[n]  # a port absorbs any number of droplets: no resource to hold
+            for r in cand[n]:
+                x[n, r] = m.NewConstant(1 if r == base.slots[n].resource else 0)
+            continue
+        h[n] = m.NewIntVar(head[n] + d[n], horizon, f"h{n}")
+        m.AddMaxEquality(h[n], [s[c] for c in assay.children(n)])
         size = m.NewIntVar(max(1, d[n]), horizon + 1, f"z{n}")
         m.Add(size == h[n] - s[n])
         if groups is not None:
@@ -422,7 +426,7 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
             if groups is None:
                 chosen = {n: next(r for r in cand[n] if solver2.BooleanValue(x[n, r]))
                           for n in kind}
-    holds = {n: values[n] + 1 if kind[n] == OUTPUT else max(values[c] for c in
+    holds = {n: values[n] if kind[n] == OUTPUT else max(values[c] for c in
                                                              assay.children(n)) for n in kind}
     if chosen is None:
         chosen = bind(assay, arch, values, holds, cand, crowd)
