@@ -81,7 +81,7 @@ class Walks:
 
     def path(self, ant: int, env: Environment) -> list[Cell]:
         """Ant ``ant``'s path as ``(row, col)`` cells."""
-        return [env.cell(i) for i in self.cells[ant, : self.depth[ant]]]
+        return _as_cells(env, self.cells[ant, : self.depth[ant]])
 
     def edge_index(self, ants: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat edge indices ``cell * 8 + k`` of the given ants' steps, and which ant each is."""
@@ -630,7 +630,7 @@ class AntPlanner:
             elite = None
             if walks.arrived.any():
                 a = int(np.argmin(key))
-                cand_path = walks.path(a, env)
+                cand_cells = walks.cells[a, : walks.depth[a]]  # (cells) only if it is best
                 cand = (float(key[a]), float(length[a]), int(turns[a]), float(score[a]))
                 cand_edges = None
                 n_ls = min(getattr(self, "ls_ants", 1), int(walks.arrived.sum()))
@@ -645,12 +645,12 @@ class AntPlanner:
                     b_key = b_score if self.minimise == "score" else b_len
                     if b_key < cand[0] - 1e-9:
                         cand = (b_key, b_len, b_turns, b_score)
-                        cand_path = [env.cell(c) for c in cells]
+                        cand_cells = cells
                         cand_edges = b_edges
                         elite = (b_edges, b_score)
                 if cand[0] < best.key - 1e-9:
                     best.key, best.iteration = cand[0], it
-                    best.path = cand_path
+                    best.path = _as_cells(env, cand_cells)
                     best.edges = (
                         cand_edges if cand_edges is not None
                         else walks.edge_index(np.array([a]))[0]
@@ -683,6 +683,12 @@ class AntPlanner:
     progress = None
     """An optional callback ``progress(iteration, n_iterations, best_score)`` per iteration
     (set on the instance; not a parameter: it does not change the result)."""
+
+
+def _as_cells(env: Environment, flat: np.ndarray) -> list[Cell]:
+    """Flat cell indices as ``(row, col)`` tuples of Python ints."""
+    r, c = np.divmod(np.asarray(flat, dtype=np.int64), env.grid.shape[1])
+    return list(zip(r.tolist(), c.tolist(), strict=True))
 
 
 def _path_stats(env: Environment, cells: np.ndarray) -> tuple[float, int, np.ndarray]:
