@@ -41,7 +41,7 @@ from aco.mapgen import block_map, scattered_map
 from dmfb.io import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).parent))
-from table1 import machine  # noqa: E402
+from _common import machine  # noqa: E402
 
 DEFAULT_MAP_SEED = 9_2026
 

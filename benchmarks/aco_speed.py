@@ -3,15 +3,20 @@
 Maps: the bundled ``paperlike_50x50`` and blocky maps of 20 % density of the sizes in
 ``--sizes`` above 50 (:func:`aco.mapgen.block_map`, seed = the size; reachable). Per map and
 preset: 50 ants x at most 200 iterations (the robust preset stops after 30 iterations without a
-better path, which is part of its speed), seeds 0-2 (``--seeds``): wall and process CPU time per
-run, iterations run, the gap of S = L + T to the exact minimum, and the exact min-S search's
-time (one run; :func:`aco.exact.min_score_path`). The paper preset runs up to 100x100
+better path, which is part of its speed), seeds 0-2 (``--seeds``), each run ``--repeats`` times
+(default 3): process CPU time and wall time per run (the median over the repeats of a seed,
+then the mean over the seeds; the fastest and slowest single run are given too), iterations run,
+the gap of S = L + T to the exact minimum, and the exact min-S search's time (one run;
+:func:`aco.exact.min_score_path`). The repeats of a seed must give the same path (checked; a
+difference is printed and the script exits 1). The paper preset runs up to 100x100
 (``--paper-max-size``). Targets (issue 9): robust <= 0.3 s on 50x50, <= 1.5 s on 100x100,
 <= 5 s on 200x200. The machine is shared: its load is printed before and after; CPU time is less
-sensitive to it than wall time. ``--profile`` adds a cProfile summary of one robust run on
-50x50.
+sensitive to it than wall time, but not immune (two cores shared by several jobs). Results go
+to ``benchmarks/results/aco_speed.{md,json}`` (``--out``; ``--no-save`` to skip).
+``--profile`` adds a cProfile summary of one robust run on 50x50.
 
-Usage: ``python benchmarks/aco_speed.py [--sizes 50 100 200] [--seeds 3] [--profile]``.
+Usage: ``python benchmarks/aco_speed.py [--sizes 50 100 200] [--seeds 3] [--repeats 3]
+[--profile]``.
 """
 
 from __future__ import annotations
@@ -19,10 +24,12 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import pstats
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -30,9 +37,10 @@ from aco.exact import min_score_path
 from aco.grid import environment, load_map
 from aco.iaca import IACA
 from aco.mapgen import block_map
+from dmfb.io import atomic_write_text
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from table1 import machine  # noqa: E402
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import machine  # noqa: E402
 
 
 def speed_map(size: int) -> tuple[str, np.ndarray]:
@@ -48,16 +56,25 @@ def speed_map(size: int) -> tuple[str, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the timings; returns 0."""
+    """Print (and save) the timings; returns 0, or 1 if a repeat changed a path."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[50, 100, 200])
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--paper-max-size", type=int, default=100)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    ap.add_argument("--no-save", action="store_true")
     args = ap.parse_args(argv)
-    print(f"machine at start: {machine()}")
-    print("| map | preset | s per run, wall (CPU) | iterations | S gap % | exact min-S s |")
-    print("|---|---|---|---|---|---|")
+    start_machine = machine()
+    lines = [
+        f"machine at start: {start_machine}",
+        "| map | preset | s per run, CPU (wall) | CPU min-max | iterations | S gap % "
+        "| exact min-S s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    print("\n".join(lines), flush=True)
+    rows, same = [], True
     for size in args.sizes:
         name, grid = speed_map(size)
         goal = (size - 1, size - 1)
@@ -65,12 +82,21 @@ def main(argv: list[str] | None = None) -> int:
         for preset in ("robust", "paper"):
             if preset == "paper" and size > args.paper_max_size:
                 continue
-            wall, cpu, its, gaps, fails = [], [], [], [], 0
+            wall, cpu, all_cpu, its, gaps, fails = [], [], [], [], [], 0
             for seed in range(args.seeds):
-                t, c = time.perf_counter(), time.process_time()
-                r = IACA(preset=preset).plan(grid, seed=seed)
-                wall.append(time.perf_counter() - t)
-                cpu.append(time.process_time() - c)
+                w_s, c_s, paths = [], [], set()
+                for _ in range(args.repeats):
+                    t, c = time.perf_counter(), time.process_time()
+                    r = IACA(preset=preset).plan(grid, seed=seed)
+                    w_s.append(time.perf_counter() - t)
+                    c_s.append(time.process_time() - c)
+                    paths.add(tuple(r.path))
+                if len(paths) != 1:
+                    same = False
+                    print(f"NOT DETERMINISTIC: {name} {preset} seed {seed}", flush=True)
+                wall.append(statistics.median(w_s))
+                cpu.append(statistics.median(c_s))
+                all_cpu += c_s
                 its.append(r.iterations)
                 if r.path:
                     gaps.append(100 * (r.score / opt.score - 1))
@@ -79,10 +105,30 @@ def main(argv: list[str] | None = None) -> int:
             gap = f"{round(statistics.mean(gaps), 2) + 0.0:.2f}" if gaps else "-"  # no "-0.00"
             if fails:
                 gap += f" ({fails} failed)"
-            print(f"| {name} | {preset} | {statistics.mean(wall):.2f} "
-                  f"({statistics.mean(cpu):.2f}) | {statistics.mean(its):.0f} | {gap} | "
-                  f"{opt.elapsed_s:.2f} |", flush=True)
-    print(f"seeds 0-{args.seeds - 1}; machine at end: {machine()}")
+            row = dict(map=name, size=size, preset=preset, cpu_s=statistics.mean(cpu),
+                       wall_s=statistics.mean(wall), cpu_min_s=min(all_cpu),
+                       cpu_max_s=max(all_cpu), iterations=statistics.mean(its),
+                       gap_S_mean=statistics.mean(gaps) if gaps else None, failed=fails,
+                       exact_s=opt.elapsed_s, cpu_per_seed_s=cpu)
+            rows.append(row)
+            line = (f"| {name} | {preset} | {row['cpu_s']:.3f} ({row['wall_s']:.2f}) | "
+                    f"{row['cpu_min_s']:.3f}-{row['cpu_max_s']:.3f} | "
+                    f"{row['iterations']:.0f} | {gap} | {opt.elapsed_s:.2f} |")
+            lines.append(line)
+            print(line, flush=True)
+    end_machine = machine()
+    tail = (f"seeds 0-{args.seeds - 1}, {args.repeats} repeats each (CPU: median of the repeats, "
+            f"mean over the seeds); repeats identical: {'yes' if same else 'NO'}; "
+            f"machine at end: {end_machine}")
+    lines.append(tail)
+    print(tail)
+    if not args.no_save:
+        args.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.out / "aco_speed.md", "\n".join(lines) + "\n")
+        data = dict(seeds=list(range(args.seeds)), repeats=args.repeats,
+                    machine_start=start_machine, machine_end=end_machine,
+                    deterministic=same, rows=rows)
+        atomic_write_text(args.out / "aco_speed.json", json.dumps(data, indent=1))
     if args.profile:
         grid = load_map("paperlike_50x50")
         prof = cProfile.Profile()
@@ -94,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\ncProfile of one robust IACA run on 50x50 (tottime: time in the function "
               "itself, numpy ufuncs included):")
         print("\n".join(out.getvalue().splitlines()[:24]))
-    return 0
+    return 0 if same else 1
 
 
 if __name__ == "__main__":
