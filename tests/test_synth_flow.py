@@ -180,3 +180,32 @@ def test_list_schedules_of_the_big_assays_are_legal(name):
     moved = sorted(net.name for _, sub in steps for net in sub.nets
                    if net.name.startswith("to_"))
     assert moved == sorted(f"to_{op.id}" for op in a.ops() if op.kind != "DISPENSE")
+
+
+def test_droplets_of_one_step_share_the_output_port():
+    a = load_assay("ivd_2x2")
+    arch = load_architecture(a.arch)
+    r = synthesize(a, arch, router="astar")
+    assert r.violations == []
+    shared = [sub for sub in r.problem.subproblems
+              if sum(1 for n in sub.nets if n.to_waste) >= 2]
+    assert shared, "the aligned schedule sends several droplets to the port in one step"
+    # Each droplet leaves at the cycle after its arrival (two that arrive together merged on
+    # the port and leave together); keeping one on the chip is caught.
+    act = r.actuation
+    assert len(act.outputs) == 4
+    ports = {arch.port(x) for x in arch.reservoirs if x.kind == "output"}
+    assert all(cell in ports for _, cell in act.outputs)
+    act.outputs = act.outputs[1:]
+    assert check_flow(a, arch, r.schedule, r.problem, r.solution, r.times, act)
+
+
+def test_replay_lets_droplets_that_merged_on_a_port_leave_together():
+    on = np.zeros((3, 1, 3), dtype=np.uint8)
+    on[0, 0, 1] = 1
+    on[1, 0, 1] = 1
+    r = replay(Actuation(3, 1, on, dispenses=[(0, (0, 0)), (0, (2, 0))],
+                         outputs=[(2, (1, 0)), (2, (1, 0))]))
+    assert r.errors == [] and r.positions[0] == [(1, 0)] and r.positions[-1] == []
+    r = replay(Actuation(3, 1, on, dispenses=[(0, (0, 0))], outputs=[(1, (2, 0))]))
+    assert any("no droplet" in e for e in r.errors)
