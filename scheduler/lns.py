@@ -8,7 +8,9 @@ and ALNS (Li et al.). A repaired solution is kept when it is not worse in the ob
 
     (late droplets, latest arrival, droplets at the latest arrival, sum of arrivals, used cells)
 
-compared lexicographically; equal solutions are kept too, so the search walks plateaus.
+compared lexicographically (once the latest arrival meets the lower bound, used cells come
+before the sum of arrivals: only they can still improve); equal solutions are kept too, so
+the search walks plateaus.
 
 Neighbourhoods (the choice adapts to what has paid off, ALNS-style roulette):
 
@@ -30,8 +32,9 @@ proves the optimum of every 12 x 12 and 16 x 16 Suite I chip within the default 
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
 first. Every answer carries the lower bound and the search stops as soon as the latest
-arrival meets it (after ``polish`` non-improving rounds that may still lower the sum of
-arrivals and the used cells).
+arrival meets it, after a *cell polish*: each droplet, then pairs of droplets whose routes
+come close, re-routed by space-time A* where a cycle on a cell no other route uses costs
+extra (:data:`CELL_PENALTY`), by the latest arrival, kept when the objective is not worse.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.astar import AStarRouter
@@ -48,14 +51,25 @@ from __future__ import annotations
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
+from scheduler.astar import SearchStats, astar
+from scheduler.base import Goal
 from scheduler.bounds import lower_bound
 from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
-from scheduler.prioritized import PrioritizedScheduler, Unit, routes_conflict, units_of
+from scheduler.prioritized import (
+    BOOKKEEPING,
+    PrioritizedScheduler,
+    Unit,
+    routes_conflict,
+    units_of,
+)
 from scheduler.view import Reservations, TimeExpandedView
 
 __all__ = ["NEIGHBOURHOODS", "LNSSolver"]
 
 NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
+
+CELL_PENALTY = 4
+"""Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -81,8 +95,8 @@ class LNSSolver:
       with the first solution): on small dense chips it proves the optimum outright, and
       where it runs out it still proves a better lower bound (0: skip it); only where
       cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
-    * ``polish``: rounds without improvement tolerated once the latest arrival meets the lower
-      bound (they may still lower the sum of arrivals and the cells; 0: stop at once);
+    * ``polish``: at the bound, the cell polish gives up after ``polish`` x droplets pair
+      moves without a gain, and this many LNS rounds without one follow (0: stop at once);
     * ``reaction``: the ALNS weight update rate.
     """
 
@@ -170,7 +184,7 @@ class LNSSolver:
             routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
         if small and self.exact_share > 0 and (routes is None or first.latest_arrival > bound):
             routes, bound, proven = self._exact_whole(problem, sub, first, routes, bound, budget)
-            if proven:
+            if proven and self.polish == 0:
                 return self._result(view, sub, routes, deadline, bound, budget)
         if routes is None:
             # Feasibility first: a relaxed horizon, then LNS brings the late droplets in.
@@ -238,13 +252,23 @@ class LNSSolver:
         res = Reservations(view)
         for d, r in routes.items():
             res.reserve(d, r)
-        key = _objective(view, routes, deadline)
+        key = _objective(view, routes, deadline, bound)
         weights = np.ones(len(NEIGHBOURHOODS))
         ops = np.ones(2)  # repair by the router, by CP-SAT
         size = min(4, self.max_size, len(units))
         stale = 0
+        polished = False
         while len(units) > 1:
             if key[1] <= bound and key[0] == 0:
+                if not polished and self.polish:
+                    # At the bound only the cells can still improve: the droplets with slack
+                    # re-routed one at a time over as few new cells as they can.
+                    polished = True
+                    try:
+                        routes, key = self._polish_cells(view, res, routes, units, key,
+                                                         deadline, bound, budget, rng)
+                    except OutOfBudget:
+                        break
                 if stale >= self.polish:
                     break
             try:
@@ -264,7 +288,7 @@ class LNSSolver:
             self.stats["rounds"] = self.stats.get("rounds", 0) + 1
             score = 0.0
             if new is not None:
-                new_key = _objective(view, new, deadline)
+                new_key = _objective(view, new, deadline, bound)
                 if new_key <= key:
                     if new_key < key:
                         score, stale = 3.0, 0
@@ -328,6 +352,110 @@ class LNSSolver:
                 res.release(d)
             res.reserve(d, routes[d])
         return None
+
+    def _polish_cells(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        routes: Routes,
+        units: list[Unit],
+        key: tuple,
+        deadline: int,
+        bound: int,
+        budget: Budget,
+        rng: np.random.Generator,
+    ) -> tuple[Routes, tuple]:
+        """Fewer cells at the latest arrival: each single-droplet net in turn (most cells of
+        its own first), then random pairs of nets whose routes come close, re-routed over as
+        few cells no other route uses as they can (:meth:`_cells_repair`); a change is kept
+        when the objective is not worse."""
+        singles = [u.droplets[0] for u in units if len(u.droplets) == 1]
+        if not singles:
+            return routes, key
+        pins = {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
+
+        def own() -> dict[int, int]:
+            counts: dict[Cell, int] = {}
+            for r in routes.values():
+                for c in set(r) - pins:
+                    counts[c] = counts.get(c, 0) + 1
+            return {d: sum(counts[c] == 1 for c in set(routes[d]) - pins) for d in singles}
+
+        def attempt(free: list[int]) -> bool:
+            nonlocal routes, key
+            new = self._cells_repair(view, res, routes, free, key[1], budget)
+            if new is None:
+                return False
+            new_key = _objective(view, new, deadline, bound)
+            if new_key > key:
+                for d in free:
+                    res.release(d)
+                    res.reserve(d, routes[d])
+                return False
+            better = new_key < key
+            routes, key = new, new_key
+            return better
+
+        for _ in range(2):
+            mine = own()
+            order = sorted((d for d in singles if mine[d]), key=lambda d: (-mine[d], d))
+            if not any([attempt([d]) for d in order]):
+                break
+        pos = _positions(routes, key[1] + 1)
+        misses = 0
+        while len(singles) > 1 and misses < self.polish * len(singles):
+            budget.check()
+            d = singles[int(rng.integers(len(singles)))]
+            near = np.abs(pos[singles] - pos[d][None]).max(axis=2).min(axis=1).astype(float)
+            near[singles.index(d)] = np.inf
+            e = singles[int(np.argmin(near + rng.random(len(near))))]
+            self.stats["polish"] = self.stats.get("polish", 0) + 1
+            if attempt(list(rng.permutation([d, e]))):
+                misses = 0
+                pos = _positions(routes, key[1] + 1)
+            else:
+                misses += 1
+        return routes, key
+
+    def _cells_repair(
+        self,
+        view: TimeExpandedView,
+        res: Reservations,
+        routes: Routes,
+        free: list[int],
+        latest: int,
+        budget: Budget,
+    ) -> Routes | None:
+        """Re-route the droplets ``free`` in turn by ``latest``, each by space-time A* where a
+        cycle on a cell no other route uses costs ``CELL_PENALTY`` cycles more (``res``
+        updated); None if one finds no route (``res`` as before)."""
+        for d in free:
+            res.release(d)
+        new = dict(routes)
+        pins = np.array([c for drop in view.droplets for c in (drop.source, drop.sink)])
+        for k, d in enumerate(free):
+            zone = np.ones((1, view.width, view.height), dtype=np.int16)
+            zone[0, pins[:, 0], pins[:, 1]] = 0
+            for j, r in new.items():
+                if j not in free[k:]:
+                    xy = np.asarray(r, dtype=np.int64).reshape(-1, 2)
+                    zone[0, xy[:, 0], xy[:, 1]] = 0
+            stats = SearchStats()
+            drop = view.droplets[d]
+            try:
+                path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
+                             soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
+            finally:
+                budget.charge(BOOKKEEPING * stats.units())
+            if path is None:
+                for j in free[:k]:
+                    res.release(j)
+                for j in free:
+                    res.reserve(j, routes[j])
+                return None
+            new[d] = list(path)
+            res.reserve(d, new[d])
+        return new
 
     def _exact(
         self,
@@ -434,16 +562,15 @@ def _positions(routes: Routes, n: int) -> np.ndarray:
     return out
 
 
-def _objective(view: TimeExpandedView, routes: Routes, deadline: int) -> tuple[int, ...]:
+def _objective(
+    view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None
+) -> tuple[int, ...]:
     """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells)."""
     arrivals = [len(r) - 1 for r in routes.values()]
     latest = max(arrivals)
     pins = {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
     cells = {c for r in routes.values() for c in r} - pins
-    return (
-        sum(a > deadline for a in arrivals),
-        latest,
-        arrivals.count(latest),
-        sum(arrivals),
-        len(cells),
-    )
+    late = sum(a > deadline for a in arrivals)
+    if bound is not None and latest <= bound and not late:
+        return (late, latest, arrivals.count(latest), len(cells), sum(arrivals))
+    return (late, latest, arrivals.count(latest), sum(arrivals), len(cells))

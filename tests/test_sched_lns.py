@@ -53,8 +53,11 @@ def test_lns_is_valid_never_worse_and_above_the_exact_optimum(seed):
     assert lns.bound is not None and lns.bound <= exact.latest_arrival
     if first.routed:
         view = TimeExpandedView(p, sub)
-        key = _objective(view, {d: r.route for d, r in enumerate(lns.droplets)}, view.horizon)
-        old = _objective(view, {d: r.route for d, r in enumerate(first.droplets)}, view.horizon)
+        # At the bound the objective ranks cells before the sum of arrivals.
+        key = _objective(view, {d: r.route for d, r in enumerate(lns.droplets)}, view.horizon,
+                         lns.bound)
+        old = _objective(view, {d: r.route for d, r in enumerate(first.droplets)}, view.horizon,
+                         lns.bound)
         assert key <= old
 
 
@@ -68,3 +71,21 @@ def test_exact_stage_proves_a_dense_chip():
     assert ref.status == "optimal"
     assert sol.routed and sol.latest_arrival == ref.latest_arrival == sol.bound
     assert sol.status == "optimal"
+
+
+def test_cell_polish_keeps_the_latest_arrival_and_uses_fewer_cells():
+    from dmfb.io import load_problem
+    from dmfb.metrics import subproblem_metrics
+
+    p = load_problem("in-vitro_2")
+    cells = {}
+    for polish in (0, 2):
+        total = 0
+        for sub in p.subproblems:
+            sol = LNSSolver(PrioritizedScheduler(AStarRouter()), polish=polish).solve(p, sub)
+            assert sol.routed and sol.latest_arrival == sol.bound
+            assert [v for v in validate(p, Solution(p.name, [sol]))
+                    if v.rule in ("static", "dynamic")] == []
+            total += subproblem_metrics(sol, sub).used_cells
+        cells[polish] = total
+    assert cells[2] < cells[0]
