@@ -375,12 +375,19 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
         m.AddHint(s[n], sl.start)
     m.Minimize(mk)
 
-    def solver_for(budget: float):
+    def solver_for(budget: float, prove: bool = False):
         solver = cp_model.CpSolver()
         solver.parameters.max_deterministic_time = budget
         solver.parameters.num_workers = workers
         solver.parameters.random_seed = seed
         solver.parameters.max_memory_in_mb = 2000
+        if prove:
+            # Measured on the bundled assays: timetable edge finding plus the LP relaxation
+            # of the cumulatives prove IVD(4,4) (22 s) and Protein (83 s) optimal within
+            # budget 3, where the defaults prove neither. (The second pass keeps the
+            # defaults: with these its aligned schedules routed worse.)
+            solver.parameters.use_timetable_edge_finding_in_cumulative = True
+            solver.parameters.linearization_level = 2
         return solver
 
     if proven:
@@ -388,7 +395,7 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
         values = {n: v.start for n, v in base.slots.items()}
         chosen = ({n: v.resource for n, v in base.slots.items()} if groups is None else None)
     else:
-        solver = solver_for(max_time)
+        solver = solver_for(max_time, prove=True)
         code = solver.Solve(m)
         if code not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             base.method, base.status = "cpsat", "unknown"
