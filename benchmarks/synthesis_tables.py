@@ -57,7 +57,12 @@ def run_one(name: str, router: str, seed: int, max_time: float, scheduler: str) 
         "lower_bound_s": s.lower_bound, "status": s.status, "bounds": s.bounds,
         "steps_with_routing": len(r.problem.subproblems),
         "routing_cycles": r.routing_cycles if not r.violations else None,
-        "over_20": r.over_limit, "max_step": max((x.latest_arrival for x in
+        "over_20": r.over_limit,
+        # Over 20 cycles without a proof (bound > 20) that the step's schedule forces it.
+        "over_20_unproven": sum(1 for x in r.solution.subproblems if x.routed
+                                and x.latest_arrival > 20 and (x.bound is None
+                                                               or x.bound <= 20)),
+        "max_step": max((x.latest_arrival for x in
                                                  r.solution.subproblems), default=0),
         "used_cells": r.used_cells, "violations": r.violations,
         "actuation_cycles": r.actuation.cycles if r.actuation is not None else None,
@@ -69,7 +74,8 @@ def run_one(name: str, router: str, seed: int, max_time: float, scheduler: str) 
 def table(rows: list[dict]) -> str:
     """The Markdown table of ``rows``."""
     out = ["| assay | makespan s (LB, status) | steps w/ routing | routing cycles | "
-           "MFSim best (Roy) | steps > 20 cycles | used cells | violations | CPU s | wall s |",
+           "MFSim best (Roy) | steps > 20 cycles (not proven needed) | used cells | violations | "
+           "CPU s | wall s |",
            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         peer = r["peer"] or {}
@@ -80,7 +86,8 @@ def table(rows: list[dict]) -> str:
         out.append(
             f"| {r['assay']} | {r['makespan_s']} ({r['lower_bound_s']}, {r['status']}) | "
             f"{r['steps_with_routing']} | {cyc}{mark} | {peer.get('best', '-')} "
-            f"({peer.get('steps', '-')} steps) | {r['over_20']} (max {r['max_step']}) | "
+            f"({peer.get('steps', '-')} steps) | {r['over_20']} ({r['over_20_unproven']}; "
+            f"max {r['max_step']}) | "
             f"{r['used_cells']} | {len(r['violations'])} | {r['cpu_total_s']:.2f} | "
             f"{r['wall_s']:.2f} |")
     return "\n".join(out)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from dmfb.actuation import Actuation
 from dmfb.bioassay import Architecture, Assay, Schedule
 from dmfb.errors import InputError
-from dmfb.model import Problem, Solution, Subproblem, SubproblemSolution
+from dmfb.model import DropletRoute, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from scheduler.synthesis.flow import build_actuation, routing_steps
 from scheduler.synthesis.schedule import cpsat_schedule, list_schedule
 
@@ -64,28 +64,83 @@ class Synthesis:
         return sum(1 for s in self.solution.subproblems if s.routed and s.latest_arrival > 20)
 
 
+def _within_limit(q: Problem, p: Problem, stays: list[DropletRoute],
+                  first: SubproblemSolution, seed: int, work: float) -> SubproblemSolution:
+    """``first`` (over the classic limit) or the exact router's routes within the limit;
+    where the exact router proves there are none, its bound (> the limit) is kept."""
+    from dmfb.validate import ILLEGAL_RULES, validate
+    from scheduler import route
+
+    q20 = replace(q, timing_constraint=DEADLINES[0])
+    ss = route(q20, router="cpsat", seed=seed, time_limit=work).subproblems[0]
+    if ss.routed:
+        ss.droplets = ss.droplets + stays
+        sol = Solution(p.name, [ss], router="cpsat", seed=seed)
+        if not [v for v in validate(replace(p, timing_constraint=DEADLINES[0]), sol)
+                if v.rule in ILLEGAL_RULES]:
+            ss.reason = "routed by cpsat (within the limit)"
+            return ss
+    if ss.bound is not None and (first.bound is None or ss.bound > first.bound):
+        first.bound = ss.bound
+    return first
+
+
+def _routable(sub: Subproblem, w: int, h: int) -> tuple[Subproblem, list[DropletRoute]]:
+    """``sub`` for the router: a droplet that stays put becomes a 3 x 3 blockage around it
+    (what the fluidic rules ask of the others), and its route of one cell is set aside."""
+    keep, stays, blocks = [], [], list(sub.blocks)
+    for net in sub.nets:
+        if len(net.sources) == 1 and net.sources[0] == net.sink:
+            (x, y) = net.sink
+            stays.append(DropletRoute(net.name, net.sink, net.sink, [net.sink]))
+            blocks.append(Rect(max(0, x - 1), max(0, y - 1), min(w - 1, x + 1),
+                               min(h - 1, y + 1), f"stay_{net.name}"))
+        else:
+            keep.append(net)
+    return replace(sub, index=1, nets=tuple(keep), blocks=tuple(blocks)), stays
+
+
 def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed: int,
-               improve: bool, work: float) -> tuple[SubproblemSolution, int]:
+               improve: bool, work: float, tighten: bool = True
+               ) -> tuple[SubproblemSolution, int]:
     from dmfb.validate import ILLEGAL_RULES, validate
     from scheduler import route
 
     last = None
-    # The asked router first; if a step defeats it, the other prioritised router.
+    # The asked router first; the other prioritised router at the last limit, or at once
+    # when the first returned routes that break a rule.
     routers = [router] + [r for r in ("astar", "iaca") if r != router]
     for deadline in DEADLINES:
         if deadline > arch.clock_hz and deadline != DEADLINES[0]:
             break
         p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
-        for who in routers if deadline == DEADLINES[-1] else routers[:1]:
-            sol = route(p, router=who, seed=seed, time_limit=work,
+        core, stays = _routable(sub, arch.width, arch.height)
+        if not core.nets:
+            return SubproblemSolution(sub.index, True, stays, status="optimal", bound=0), \
+                DEADLINES[0]
+        q = Problem(name, arch.width, arch.height, (core,), deadline)
+        broken = False
+        for who in routers:
+            if who != router and not broken and deadline != DEADLINES[-1]:
+                continue
+            sol = route(q, router=who, seed=seed, time_limit=work,
                         **({} if improve else {"improve": False}))
             ss = sol.subproblems[0]
+            ss.droplets = ss.droplets + stays if ss.routed else ss.droplets
+            sol = Solution(name, [ss], router=who, seed=seed)
             bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
             if ss.routed and not bad:
-                ss.index = sub.index
                 if who != router:
                     ss.reason = f"routed by {who} (fallback)"
-                return ss, deadline
+                if (tighten and ss.latest_arrival > DEADLINES[0]
+                        and (ss.bound is None or ss.bound <= DEADLINES[0])):
+                    # Over the classic limit though the step's own bound is within it: the
+                    # exact router finds routes within the limit or proves there are none.
+                    ss = _within_limit(q, p, stays, ss, seed, work)
+                ss.index = sub.index
+                return ss, max(DEADLINES[0], next(d for d in DEADLINES
+                                                  if d >= ss.latest_arrival))
+            broken = ss.routed
             last = ss
     assert last is not None
     last.index = sub.index

@@ -48,17 +48,22 @@ def place(assay: Assay, arch: Architecture, schedule: Schedule
           ) -> tuple[dict[Edge, Cell], dict[str, Cell]]:
     """``(out_cell per edge, in_cell per operation)`` for the bound resources.
 
-    A site takes droplets in at its ``io`` cell; a split's first child (in topological
-    order) leaves from ``io``, the second from ``io2``.
+    A site takes droplets in at its ``io`` cell; of a split's two droplets the one that
+    leaves the site first is at ``io``, the other at ``io2`` (two cells further in).
     """
     sites = {s.name: s for s in arch.sites}
     ports = {r.name: arch.port(r) for r in arch.reservoirs}
     topo = {op.id: i for i, op in enumerate(assay.topological())}
     out: dict[Edge, Cell] = {}
     inn: dict[str, Cell] = {}
+    sl = schedule.slots
     for op in assay.ops():
-        res = schedule.slots[op.id].resource
-        kids = sorted(assay.children(op.id), key=lambda c: topo[c])
+        res = sl[op.id].resource
+        # A split's droplet that leaves the site takes the port, the first to leave first;
+        # one whose consumer runs on this site waits further in (else it would block the
+        # way out).
+        kids = sorted(assay.children(op.id), key=lambda c: (sl[c].resource == res,
+                                                            sl[c].start, topo[c]))
         if op.kind in (DISPENSE, OUTPUT):
             inn[op.id] = ports[res]
             for c in kids:
