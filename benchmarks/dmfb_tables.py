@@ -192,7 +192,7 @@ def route_campaign(
     engine += f", campaign wall {res.wall_s:.1f} s"
     if res.skipped:
         engine += f", {res.skipped} of {len(tasks)} rows resumed from {keep}"
-    return {n: runs[n] for n in dict.fromkeys(names)}, engine
+    return {n: runs[n] for n in dict.fromkeys(t.problem for t in tasks)}, engine
 
 
 def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
