@@ -106,42 +106,41 @@ def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed
     from dmfb.validate import ILLEGAL_RULES, validate
     from scheduler import route
 
+    core, stays = _routable(sub, arch.width, arch.height)
+    if not core.nets:
+        return SubproblemSolution(sub.index, True, stays, status="optimal", bound=0), \
+            DEADLINES[0]
+    # The asked router under 20 cycles, then 50; then, under 100, the exact router (it
+    # routes crowded steps that defeat the prioritised ones) and the other prioritised
+    # router. Routes that break a rule send the other prioritised router at once.
+    other = next(r for r in ("astar", "iaca") if r != router)
+    plan = [(router, DEADLINES[0]), (router, DEADLINES[1])]
+    plan += [(r, DEADLINES[-1]) for r in ("cpsat", other) if r != router]
     last = None
-    # The asked router first; the other prioritised router at the last limit, or at once
-    # when the first returned routes that break a rule.
-    routers = [router] + [r for r in ("astar", "iaca") if r != router]
-    for deadline in DEADLINES:
-        if deadline > arch.clock_hz and deadline != DEADLINES[0]:
-            break
+    k = 0
+    while k < len(plan):
+        who, deadline = plan[k]
+        k += 1
         p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
-        core, stays = _routable(sub, arch.width, arch.height)
-        if not core.nets:
-            return SubproblemSolution(sub.index, True, stays, status="optimal", bound=0), \
-                DEADLINES[0]
         q = Problem(name, arch.width, arch.height, (core,), deadline)
-        broken = False
-        for who in routers:
-            if who != router and not broken and deadline != DEADLINES[-1]:
-                continue
-            sol = route(q, router=who, seed=seed, time_limit=work,
-                        **({} if improve else {"improve": False}))
-            ss = sol.subproblems[0]
-            ss.droplets = ss.droplets + stays if ss.routed else ss.droplets
-            sol = Solution(name, [ss], router=who, seed=seed)
-            bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
-            if ss.routed and not bad:
-                if who != router:
-                    ss.reason = f"routed by {who} (fallback)"
-                if (tighten and ss.latest_arrival > DEADLINES[0]
-                        and (ss.bound is None or ss.bound <= DEADLINES[0])):
-                    # Over the classic limit though the step's own bound is within it: the
-                    # exact router finds routes within the limit or proves there are none.
-                    ss = _within_limit(q, p, stays, ss, seed, work)
-                ss.index = sub.index
-                return ss, max(DEADLINES[0], next(d for d in DEADLINES
-                                                  if d >= ss.latest_arrival))
-            broken = ss.routed
-            last = ss
+        opts = {} if improve or who == "cpsat" else {"improve": False}
+        ss = route(q, router=who, seed=seed, time_limit=work, **opts).subproblems[0]
+        ss.droplets = ss.droplets + stays if ss.routed else ss.droplets
+        sol = Solution(name, [ss], router=who, seed=seed)
+        bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
+        if ss.routed and not bad:
+            if who != router:
+                ss.reason = f"routed by {who} (fallback)"
+            if (tighten and ss.latest_arrival > DEADLINES[0]
+                    and (ss.bound is None or ss.bound <= DEADLINES[0])):
+                # Over the classic limit though the step's own bound is within it: the
+                # exact router finds routes within the limit or proves there are none.
+                ss = _within_limit(q, p, stays, ss, seed, work)
+            ss.index = sub.index
+            return ss, next(d for d in DEADLINES if d >= ss.latest_arrival)
+        if ss.routed and who == router and (other, deadline) not in plan:
+            plan.insert(k, (other, deadline))
+        last = ss
     assert last is not None
     last.index = sub.index
     last.routed = False
