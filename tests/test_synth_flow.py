@@ -209,3 +209,52 @@ def test_replay_lets_droplets_that_merged_on_a_port_leave_together():
     assert r.errors == [] and r.positions[0] == [(1, 0)] and r.positions[-1] == []
     r = replay(Actuation(3, 1, on, dispenses=[(0, (0, 0))], outputs=[(1, (2, 0))]))
     assert any("no droplet" in e for e in r.errors)
+
+
+def test_cpsat_proves_the_ivd_4x4_makespan():
+    from dmfb.flowcheck import _check_schedule
+
+    a = load_assay("ivd_4x4")
+    arch = load_architecture(a.arch)
+    s = cpsat_schedule(a, arch, wait_pass=False)
+    assert s.status == "optimal" and s.makespan == s.lower_bound
+    assert _check_schedule(a, arch, s) == []
+    assert lower_bounds(a, arch)["best"] <= s.makespan <= list_schedule(a, arch).makespan
+
+
+def test_a_droplet_that_stays_is_a_blockage_for_the_router():
+    from dmfb.model import Net, Problem, Solution, Subproblem
+    from dmfb.validate import validate
+    from scheduler.synthesis.driver import _routable, _route_one
+
+    arch = load_architecture("pcr")
+    sub = Subproblem(1, (), (Net("go", ((0, 5),), (8, 5)), Net("stay", ((4, 7),), (4, 7))))
+    core, stays = _routable(sub, arch.width, arch.height)
+    assert [n.name for n in core.nets] == ["go"] and stays[0].route == [(4, 7)]
+    assert any(b.contains((5, 6)) and b.contains((3, 8)) for b in core.blocks)
+    ss, limit = _route_one("t", arch, sub, "astar", 0, False, 1.0)
+    p = Problem("t", arch.width, arch.height, (sub,), limit)
+    assert ss.routed and validate(p, Solution("t", [ss])) == []
+    assert ss.latest_arrival == 8 and limit == 20
+
+
+def test_a_split_droplet_that_leaves_takes_the_port():
+    from scheduler.synthesis import place
+
+    a = load_assay("protein")
+    arch = load_architecture(a.arch)
+    s = list_schedule(a, arch)
+    out, _ = place(a, arch, s)
+    sites = {t.name: t for t in arch.sites}
+    checked = 0
+    for op in a.ops():
+        kids = a.children(op.id)
+        if op.kind != "SPLIT":
+            continue
+        here = [c for c in kids if s.slots[c].resource == s.slots[op.id].resource]
+        if len(here) == 1:
+            site = sites[s.slots[op.id].resource]
+            away = next(c for c in kids if c not in here)
+            assert out[op.id, here[0]] == site.io2 and out[op.id, away] == site.io
+            checked += 1
+    assert checked
