@@ -238,9 +238,11 @@ def bind(assay: Assay, arch: Architecture, start: dict[str, int], hold: dict[str
 
     Greedy interval colouring by start time (never fails when no more operations overlap
     than a class has resources): a site operation prefers the site its producer leaves
-    as it starts, then the free site nearest its producers; a dispense prefers the
-    reservoir nearest its consumer's site. ``crowd`` adds that many cells of distance for
-    each busy site whose segregation ring touches the candidate's (keeps lanes open).
+    as it starts, then one that no other operation's droplet leaves as it starts (the
+    two transfers would cross at its port), then the free site nearest its producers; a
+    dispense prefers the reservoir nearest its consumer's site; outputs share their port.
+    ``crowd`` adds that many cells of distance for each busy site whose segregation ring
+    touches the candidate's (keeps lanes open).
     """
     cells = _cells(arch)
     rects = {t.name: t.rect for t in arch.sites}
@@ -307,8 +309,8 @@ def cpsat_schedule(assay: Assay, arch: Architecture, *, max_time: float = 3.0,
                    step_weight: int = 10, crowd: int = 0) -> Schedule:
     """The CP-SAT schedule of minimum makespan (``optimal`` when proven), then bound.
 
-    Identical resources (the sites of one kind, the reservoirs of one fluid, the output
-    ports) form one cumulative resource, which removes their symmetry; :func:`bind`
+    Identical resources (the sites of one kind, the reservoirs of one fluid) form one
+    cumulative resource, which removes their symmetry; :func:`bind`
     colours the result. ``max_time`` is CP-SAT's *deterministic* time budget (work units,
     not seconds), so the result depends only on the inputs and ``seed``. A second pass
     with the makespan fixed minimises the total time droplets wait before their consumers
