@@ -380,7 +380,15 @@ _PADDED: dict = {}
 
 
 def _padded_eta(eta: np.ndarray) -> np.ndarray:
-    """``eta`` with the parked state's row ``[1, 0, ..., 0]`` appended (cached per array)."""
+    """``eta`` with the parked state's row ``[1, 0, ..., 0]`` appended (cached per array; no
+    copy when ``eta`` is a view of such a padded buffer without its last row)."""
+    base = eta.base
+    if (
+        isinstance(base, np.ndarray) and base.shape == (eta.shape[0] + 1, 8)
+        and base.dtype == eta.dtype and base.flags.c_contiguous and eta.flags.c_contiguous
+        and base.ctypes.data == eta.ctypes.data and base[-1, 0] == 1.0 and not base[-1, 1:].any()
+    ):
+        return base  # eta is already the head of a padded buffer (IACA's heuristic)
     hit = _PADDED.get(id(eta))
     if hit is not None and hit[0] is eta:
         return hit[1]

@@ -227,14 +227,22 @@ class IACA(AntPlanner):
             phi = np.nan_to_num(phi, nan=0.0, posinf=0.0, neginf=0.0)  # (n, 8)
         labels = np.arange(1, 9)
         gamma = turning_term(np.arange(9)[:, None], labels[None, :], self.turn_mode)  # (9, 8)
-        eta = phi[:, None, :] + gamma[None, :, :]
-        eta = np.where((env.nbr < env.n_cells)[:, None, :], eta, 0.0) ** self.beta
+        n = env.n_cells
+        # one buffer with the walk's extra row for parked ants (see aco.colony._padded_eta),
+        # filled in place: no (n, 9, 8) temporaries, no copy in the walk
+        padded = np.empty((n * 9 + 1, 8))
+        padded[n * 9] = 0.0
+        padded[n * 9, 0] = 1.0
+        eta = padded[: n * 9].reshape(n, 9, 8)
+        np.add(phi[:, None, :], gamma[None, :, :], out=eta)
+        np.copyto(eta, 0.0, where=(env.nbr == n)[:, None, :])  # illegal moves
+        np.power(eta, self.beta, out=eta)
         if self.lookahead:
             # the straight run a move opens: an ant that enters a long free lane can follow
             # it without turning, so such moves are favoured (up to ``lookahead`` cells)
             run = np.minimum(self._ray_table(env).T, self.lookahead) / self.lookahead
             eta *= ((1.0 + run) ** self.lookahead_power)[:, None, :]
-        return eta.reshape(env.n_cells * 9, 8)
+        return padded[: n * 9]
 
     def _ray_table(self, env: Environment) -> np.ndarray:
         """:func:`aco.localsearch.rays` for ``env`` (computed once per map and run)."""
