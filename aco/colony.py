@@ -703,7 +703,7 @@ def _path_stats(env: Environment, cells: np.ndarray) -> tuple[float, int, np.nda
     """Length L, turns T and the flat edge indices ``cell * 8 + k`` of a path of flat cells."""
     w = env.grid.shape[1]
     r, c = np.divmod(cells, w)
-    dr, dc = np.diff(r), np.diff(c)
+    dr, dc = r[1:] - r[:-1], c[1:] - c[:-1]
     code = (dr + 1) * 3 + (dc + 1)
     k = _CODE_TO_K[code]
     diag = (dr != 0) & (dc != 0)

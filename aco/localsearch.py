@@ -168,7 +168,12 @@ def straighten_many(
         lens_a = np.asarray(lens)
         # mvx[j, t]: the move from cell t to t + 1 of path j; -2 past its last step
         mvx = np.full((k, mp), -2, dtype=np.int64)
-        mvx[:, :-1] = _kof(np.clip(np.diff(r2), -1, 1), np.clip(np.diff(c2), -1, 1))
+        # (past a path's end the padding makes any step: clipped to a move, then masked)
+        dr = r2[:, 1:] - r2[:, :-1]
+        dc = c2[:, 1:] - c2[:, :-1]
+        np.minimum(np.maximum(dr, -1, out=dr), 1, out=dr)
+        np.minimum(np.maximum(dc, -1, out=dc), 1, out=dc)
+        mvx[:, :-1] = _K_OF[(dr + 1) * 3 + (dc + 1)]
         mvx[np.arange(mp)[None, :] >= (lens_a - 1)[:, None]] = -2
         pref = np.zeros((k, mp))
         # row by row the same sequential sums as one path's cumsum (accumulate is sequential)
