@@ -3,8 +3,9 @@
 All ants of one iteration move together. The state of an ant is ``cell * 9 + label`` (the
 label of the move that brought it there, 0 at the start), so a step is a fixed sequence of
 about fifteen numpy calls on preallocated ``(n_ants, 8)`` buffers: gather the ant's row of
-``tau^alpha * eta^beta`` (eq. (3); a per-iteration table indexed by state) and its row of a
-static table (the tabu offsets of its eight neighbours and its next states), mask the
+``tau^alpha * eta^beta`` (eq. (3); for IACA its eta row by state times its cell's tau row)
+and its cell's row of a static table (indexed by ``state // 9``: the tabu offsets of its eight
+neighbours and its next states), mask the
 neighbours in its tabu list (a flat ``free`` array indexed ``cell * n_ants + ant``; illegal
 moves hit an always-zero sentinel block), draw one by roulette (one cumulative sum, one
 comparison with a uniform number scaled by the total, and a popcount of the eight comparison
