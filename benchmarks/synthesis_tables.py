@@ -59,9 +59,7 @@ def run_one(name: str, router: str, seed: int, max_time: float, scheduler: str) 
         "routing_cycles": r.routing_cycles if not r.violations else None,
         "over_20": r.over_limit,
         # Over 20 cycles without a proof (bound > 20) that the step's schedule forces it.
-        "over_20_unproven": sum(1 for x in r.solution.subproblems if x.routed
-                                and x.latest_arrival > 20 and (x.bound is None
-                                                               or x.bound <= 20)),
+        "over_20_unproven": r.over_limit_unproven,
         "max_step": max((x.latest_arrival for x in
                                                  r.solution.subproblems), default=0),
         "used_cells": r.used_cells, "violations": r.violations,

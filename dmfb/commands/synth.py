@@ -174,6 +174,7 @@ def summary(result, files: dict[str, str]) -> dict:
         "routing_steps": len(result.problem.subproblems),
         "routing_cycles": result.routing_cycles,
         "steps_over_20_cycles": result.over_limit,
+        "steps_over_20_cycles_unproven": result.over_limit_unproven,
         "used_cells": result.used_cells,
         "actuation_cycles": result.actuation.cycles if result.actuation is not None else None,
         "cpu_s": {k: round(v, 3) for k, v in result.cpu.items()},
@@ -206,7 +207,8 @@ def run(args: argparse.Namespace) -> int:
         s = result.schedule
         print(f"{assay.name} on {arch.name}: makespan {s.makespan} s (lower bound "
               f"{s.lower_bound} s, {s.method} {s.status}); {doc['routing_steps']} routing "
-              f"steps, {doc['routing_cycles']} cycles ({doc['steps_over_20_cycles']} over 20), "
+              f"steps, {doc['routing_cycles']} cycles ({doc['steps_over_20_cycles']} over 20, "
+              f"{doc['steps_over_20_cycles_unproven']} of them not proven needed), "
               f"{doc['used_cells']} used cells")
         print("CPU: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.cpu.items()))
         for v in result.violations:

@@ -63,6 +63,12 @@ class Synthesis:
         """How many subproblems needed more than the classic 20 cycles."""
         return sum(1 for s in self.solution.subproblems if s.routed and s.latest_arrival > 20)
 
+    @property
+    def over_limit_unproven(self) -> int:
+        """How many of those lack a proof (a bound over 20) that their step forces it."""
+        return sum(1 for s in self.solution.subproblems if s.routed and s.latest_arrival > 20
+                   and (s.bound is None or s.bound <= 20))
+
 
 def _within_limit(q: Problem, p: Problem, stays: list[DropletRoute],
                   first: SubproblemSolution, seed: int, work: float) -> SubproblemSolution:
