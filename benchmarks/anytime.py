@@ -9,6 +9,7 @@ to.
 
     python benchmarks/anytime.py                       # budgets 0.5 1 2 5 20
     python benchmarks/anytime.py --budgets 0.5 1 2 --jobs 2
+    python benchmarks/anytime.py --budgets 20 --keep   # add a budget to the saved sweep
 
 Writes ``benchmarks/results/anytime.{json,md,png}``.
 """
@@ -55,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default=str(HERE / "results" / "anytime"))
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the saved rows of the other budgets (and their machine line)")
     args = ap.parse_args(argv)
     names = [n for n in bundled_names() if n.startswith("suite1/")]
     head = f"seed {args.seed}; {machine()}"
@@ -67,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
             rows = pool.map(_one, jobs, chunksize=1)
     else:
         rows = [_one(j) for j in jobs]
+    saved = Path(args.out).with_suffix(".json")
+    if args.keep and saved.exists():
+        old = json.loads(saved.read_text())
+        kept = [r for r in old["rows"] if r["budget"] not in args.budgets]
+        rows = kept + rows
+        head = f"{head}; budgets {sorted({r['budget'] for r in kept})} from: {old['header']}"
+        args.budgets = sorted({r["budget"] for r in rows})
     optima = cpsat_optima()
     best = {}
     for n in names:
