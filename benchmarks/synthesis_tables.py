@@ -1,8 +1,9 @@
 """Whole-flow synthesis of the 7 standard assays, against MFSim's figures.
 
 Every result is checked by :func:`dmfb.flowcheck.check_flow` (through ``synthesize``) before
-it is counted; the peer figures are those of ``../shared/benchmarks/synthesis/README.md``
-(MFSim's routers on the same chips, this machine). Run::
+it is counted; the peer figures are MFSim's routers on the same chips, on this machine
+(``../shared/benchmarks/synthesis/README.md``, read from its copy in
+``benchmarks/data/mfsim_synthesis.json``). Run::
 
     .venv/bin/python benchmarks/synthesis_tables.py [--router iaca] [--seed 0]
         [--assays pcr ivd_2x2 ...] [--max-time 3] [-o benchmarks/results/synthesis_iaca]
@@ -28,17 +29,21 @@ from benchmarks._common import machine  # noqa: E402
 from dmfb.formats.bioassay_json import bundled_assays, load_architecture, load_assay  # noqa: E402
 from dmfb.io import atomic_write_text  # noqa: E402
 
-# ../shared/benchmarks/synthesis/README.md: schedule steps (with routing), and the summed
-# routing cycles of MFSim's Roy maze router (its best), BioRoute and Cho & Pan.
-PEERS = {
-    "pcr": {"steps": 12, "roy": 44, "bioroute": 78, "chopan": 51, "best": 44},
-    "ivd_2x2": {"steps": 15, "roy": 64, "bioroute": 95, "chopan": 70, "best": 64},
-    "ivd_2x3": {"steps": 19, "roy": 105, "bioroute": 143, "chopan": 122, "best": 105},
-    "ivd_3x3": {"steps": 19, "roy": 143, "bioroute": None, "chopan": 171, "best": 143},
-    "ivd_3x4": {"steps": 23, "roy": 179, "bioroute": None, "chopan": 211, "best": 179},
-    "ivd_4x4": {"steps": 29, "roy": 220, "bioroute": None, "chopan": 266, "best": 220},
-    "protein": {"steps": 108, "roy": 740, "bioroute": 810, "chopan": 754, "best": 740},
-}
+
+def _peers() -> dict[str, dict]:
+    """MFSim's figures per assay (``benchmarks/data/mfsim_synthesis.json``, copied from
+    ``../shared/benchmarks/synthesis/README.md``): schedule steps and the summed routing cycles
+    of its Roy maze router, BioRoute and Cho & Pan; ``best`` the least of them."""
+    data = json.loads((HERE / "data" / "mfsim_synthesis.json").read_text())["assays"]
+    out = {}
+    for name, rec in data.items():
+        row = {k: rec[k] for k in ("steps", "roy", "bioroute", "chopan")}
+        row["best"] = min(v for k, v in row.items() if k != "steps" and v is not None)
+        out[name] = row
+    return out
+
+
+PEERS = _peers()
 
 
 def run_one(name: str, router: str, seed: int, max_time: float, scheduler: str) -> dict:
