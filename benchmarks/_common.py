@@ -1,4 +1,5 @@
-"""What every benchmark script shares: the machine record and the proven CP-SAT optima.
+"""What every benchmark script shares: the machine record, the proven CP-SAT optima and the
+campaign options.
 
 >>> "cores" in machine()
 True
@@ -6,6 +7,7 @@ True
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -32,3 +34,17 @@ def cpsat_optima(path: str | os.PathLike = OPTIMA) -> dict:
     if not p.exists():
         return {}
     return json.loads(p.read_text())["runs"]
+
+
+def campaign_options(ap: argparse.ArgumentParser, unit: str, compare_help: str) -> None:
+    """Add ``--workers`` (alias ``--jobs``), ``--scheduler`` and ``--compare`` to ``ap``: how a
+    benchmark runs its ``unit``s on :mod:`scheduler.campaign`."""
+    ap.add_argument(
+        "--workers",
+        "--jobs",
+        type=int,
+        default=None,
+        help=f"local Dask workers (default: one per core; 0: no Dask, one {unit} after another)",
+    )
+    ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
+    ap.add_argument("--compare", metavar="FILE.json", help=compare_help)

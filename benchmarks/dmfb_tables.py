@@ -43,7 +43,7 @@ from scheduler.bounds import lower_bound
 from scheduler.cpsat import solve_subproblem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import cpsat_optima, machine  # noqa: E402
+from _common import campaign_options, cpsat_optima, machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
@@ -442,23 +442,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=list(GROUPS), help="assays suite1 suite2 or names")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument(
-        "--workers",
-        "--jobs",
-        type=int,
-        default=None,
-        help="local Dask workers (default: one per core; 0: no Dask, one task after another)",
+    campaign_options(
+        ap, "task", "check T, cells and validity against an earlier dmfb_tables.json "
+        "(exit 1 if not)"
     )
-    ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
     ap.add_argument(
         "--campaign",
         metavar="ROWS.jsonl",
         help="keep the campaign's rows here (a rerun resumes; default: a temporary folder)",
-    )
-    ap.add_argument(
-        "--compare",
-        metavar="FILE.json",
-        help="check T, cells and validity against an earlier dmfb_tables.json (exit 1 if not)",
     )
     ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))

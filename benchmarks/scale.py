@@ -81,7 +81,8 @@ def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
             pins.append(c)
         if len(sinks) == n:
             break
-    nets = tuple(Net(f"n{i}", (s,), t) for i, (s, t) in enumerate(zip(sources, sinks, strict=False)))
+    pairs = zip(sources, sinks, strict=False)
+    nets = tuple(Net(f"n{i}", (s,), t) for i, (s, t) in enumerate(pairs))
     return Problem(f"dense_{n}_s{seed}", n, n, (Subproblem(1, tuple(blocks), nets),), 20 * n)
 
 

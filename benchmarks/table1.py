@@ -51,6 +51,8 @@ from aco.result import PlanResult
 from dmfb.io import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _common import campaign_options  # noqa: E402
 
 MAPS = [
     ("20x20", "g20_classic_weilei001"),
@@ -191,17 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--maps", nargs="*", default=[m[0] for m in MAPS])
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="local Dask workers (default: one per core; 0: no Dask, one run after another)",
-    )
-    ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
-    ap.add_argument(
-        "--compare",
-        metavar="FILE.json",
-        help="check every run's figures (all but times) against an earlier table1.json",
+    campaign_options(
+        ap, "run", "check every run's figures (all but times) against an earlier table1.json"
     )
     args = ap.parse_args(argv)
     paper_figures = paper_table()
