@@ -18,8 +18,13 @@ to the shortest length L*, the mean turns against those of the min-S path, faile
 path), iterations run and the time per run (wall and process CPU; the machine and its load
 are printed). Results go to ``benchmarks/results/aco_robustness.{md,json}`` (``--out``).
 
+The runs are a campaign on :mod:`scheduler.campaign` (one task per variant, map and seed):
+an embedded Dask ``LocalCluster`` by default, ``--workers N``, ``--scheduler tcp://HOST:PORT``,
+``--workers 0`` one run after another; ``--compare FILE.json`` checks every run's figures
+against an earlier run's.
+
 Usage: ``python benchmarks/aco_robustness.py [--fresh] [--sizes 20 30 50 100 200]
-[--seeds 5] [--maps 2] [--presets robust paper] [--paper-max-size 100]``.
+[--seeds 5] [--maps 2] [--presets robust paper] [--paper-max-size 100] [--workers N]``.
 """
 
 from __future__ import annotations
@@ -36,12 +41,11 @@ import numpy as np
 
 from aco.exact import min_score_path, shortest_path
 from aco.grid import environment
-from aco.iaca import IACA
 from aco.mapgen import block_map, scattered_map
 from dmfb.io import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine  # noqa: E402
+from _common import campaign_options, machine  # noqa: E402
 
 DEFAULT_MAP_SEED = 9_2026
 
@@ -59,16 +63,58 @@ def draw_map(size: int, kind: str, rng: np.random.Generator) -> tuple[np.ndarray
 
 
 def variants(sizes: list[int], presets: list[str], paper_max: int, ablation: bool):
-    """(label, planner factory, sizes it runs on)."""
+    """(label, IACA parameters, sizes it runs on)."""
     out = []
     for p in presets:
         on = [s for s in sizes if p != "paper" or s <= paper_max]
-        out.append((p, lambda p=p: IACA(preset=p), on))
+        out.append((p, {"preset": p}, on))
     if ablation and "robust" in presets:
         small = [s for s in sizes if s <= 100]
-        out.append(("robust, no pheromone (alpha=0)", lambda: IACA(alpha=0.0), small))
-        out.append(("robust, no local search", lambda: IACA(local_search=False), small))
+        out.append(("robust, no pheromone (alpha=0)", {"alpha": 0.0}, small))
+        out.append(("robust, no local search", {"local_search": False}, small))
     return out
+
+
+def map_name(m: dict) -> str:
+    """A drawn map's name in the campaign rows."""
+    return f"{m['kind']}{m['size']}_{m['index']}"
+
+
+def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | None,
+              scheduler: str | None) -> tuple[dict, str]:
+    """Every (variant, map, seed) run as one campaign task: the results by (variant, map
+    name, seed) and the engine's name."""
+    import tempfile
+
+    from table1 import result_from_dict
+
+    from scheduler.campaign import plan_tasks, run_campaign
+
+    tasks = []
+    for label, params, on in plan:
+        for m in maps:
+            if m["size"] in on:
+                grid = m["grid"].astype(np.int8)
+                tasks += plan_tasks([(map_name(m), grid)], [("iaca", params, label)], seeds)
+    with tempfile.TemporaryDirectory(prefix="aco_robustness_") as tmp:
+        res = run_campaign(tasks, Path(tmp) / "rows.jsonl", workers=workers,
+                           scheduler_address=scheduler, solutions=Path(tmp) / "solutions",
+                           progress=sys.stderr.isatty())
+        out = {}
+        for row in res.rows:
+            if not row.get("solution"):
+                raise SystemExit(f"{row['problem']} {row['label']} seed {row['seed']}: "
+                                 f"{row['status']}: {row['reason']}")
+            doc = json.loads(Path(row["solution"]).read_text())
+            out[row["label"], row["problem"], row["seed"]] = (
+                result_from_dict(doc), row.get("plan_cpu_s"))
+    if scheduler:
+        engine = f"dask cluster {scheduler} ({res.workers} workers)"
+    elif workers == 0:
+        engine = "sequential (no dask, one run after another)"
+    else:
+        engine = f"dask LocalCluster, {res.workers} workers"
+    return out, f"{engine}, campaign wall {res.wall_s:.1f} s"
 
 
 def pct(values: list[float], q: float) -> float:
@@ -88,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paper-max-size", type=int, default=100)
     ap.add_argument("--no-ablation", action="store_true")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    campaign_options(
+        ap, "run", "check every run's S, L, T, iterations and stop against an earlier "
+        "aco_robustness.json (exit 1 if not)"
+    )
     args = ap.parse_args(argv)
     map_seed = secrets.randbits(32) if args.fresh else args.map_seed
     start_machine = machine()
@@ -113,15 +163,13 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.seeds))
     runs = []
     plan = variants(args.sizes, args.presets, args.paper_max_size, not args.no_ablation)
-    for label, make, on in plan:
+    got, engine = plan_runs(maps, plan, seeds, args.workers, args.scheduler)
+    for label, _params, on in plan:
         for m in maps:
             if m["size"] not in on:
                 continue
             for seed in seeds:
-                planner = make()
-                t, c = time.perf_counter(), time.process_time()
-                r = planner.plan(m["grid"], seed=seed)
-                wall, cpu = time.perf_counter() - t, time.process_time() - c
+                r, cpu = got[label, map_name(m), seed]
                 ok = bool(r.path)
                 runs.append(dict(
                     variant=label, size=m["size"], kind=m["kind"], map=m["index"], seed=seed,
@@ -130,11 +178,11 @@ def main(argv: list[str] | None = None) -> int:
                     gap_S=100 * (r.score / m["S_opt"] - 1) if ok else None,
                     gap_L=100 * (r.length / m["L_opt"] - 1) if ok else None,
                     iterations=r.iterations, converged=r.converged_iteration,
-                    stop_reason=r.stop_reason, wall_s=wall, cpu_s=cpu,
+                    stop_reason=r.stop_reason, wall_s=r.elapsed_s, cpu_s=cpu,
                 ))
         print(f"{label}: {sum(1 for x in runs if x['variant'] == label)} runs", flush=True)
     rows = []
-    for label, _make, on in plan:
+    for label, _params, on in plan:
         for size in [*on, "all"]:
             sel = [
                 x for x in runs
@@ -160,6 +208,9 @@ def main(argv: list[str] | None = None) -> int:
             ))
     end_machine = machine()
     total = time.perf_counter() - t_all
+    same = True
+    if args.compare:
+        same = _compare(runs, Path(args.compare))
 
     def f(v, spec=".2f"):
         return "-" if v is None else format(v, spec)
@@ -195,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Machine at start: {start_machine}.  ",
         f"Machine at end: {end_machine}.  ",
+        f"Run on: {engine}.  ",
         f"Total wall time {total:.0f} s.",
         "",
     ])
@@ -206,7 +258,28 @@ def main(argv: list[str] | None = None) -> int:
     data = dict(map_seed=map_seed, fresh=args.fresh, seeds=seeds, machine_start=start_machine,
                 machine_end=end_machine, total_s=total, summary=rows, runs=runs, maps=maps)
     atomic_write_text(args.out / "aco_robustness.json", json.dumps(data, indent=1))
-    return 0
+    return 0 if same else 1
+
+
+RESULT_KEYS = ("failed", "S", "L", "T", "iterations", "converged", "stop_reason")
+
+
+def _compare(runs: list[dict], path: Path) -> bool:
+    """Print whether every run's figures (times aside) equal those of ``path``'s runs."""
+    old = json.loads(path.read_text())["runs"]
+
+    def key(x: dict) -> tuple:
+        return (x["variant"], x["size"], x["kind"], x["map"], x["seed"])
+
+    before = {key(x): x for x in old}
+    diff = [k for k in (key(x) for x in runs)
+            if k not in before or any(before[k][f] != x[f] for f in RESULT_KEYS
+                                      for x in [next(r for r in runs if key(r) == k)])]
+    if diff:
+        print(f"{len(diff)} of {len(runs)} runs differ from {path}, e.g. {diff[:3]}")
+        return False
+    print(f"runs identical to {path} (times aside): {len(runs)} of {len(runs)}")
+    return True
 
 
 if __name__ == "__main__":

@@ -82,7 +82,7 @@ STATUSES = {
 }
 """Every ``status`` a row may have."""
 
-MEASURED_KEYS = frozenset({"cpu_s", "wall_s", "peak_rss_mb", "worker", "finished"})
+MEASURED_KEYS = frozenset({"cpu_s", "wall_s", "plan_cpu_s", "peak_rss_mb", "worker", "finished"})
 """Row keys that measure the run rather than its result (left out by :func:`comparable`)."""
 
 CSV_KEYS = (
@@ -429,7 +429,9 @@ def _plan_row(task: Task, keep_solution: bool) -> dict:
         planner = cls(**dict(task.params))
     except (TypeError, ValueError) as exc:
         raise InputError(f"bad parameter for planner {task.solver!r}: {exc}") from None
+    cpu0 = time.process_time()
     r = planner.plan(grid, start, goal, seed=task.seed)
+    plan_cpu = time.process_time() - cpu0
     moves = {k: task.params[k] for k in ("corner_cutting", "connectivity") if k in task.params}
     x, y = float(task.params.get("x", 1.0)), float(task.params.get("y", 1.0))
     opt = exact.min_score_path(grid, start, goal, x=x, y=y, **moves).score
@@ -445,6 +447,7 @@ def _plan_row(task: Task, keep_solution: bool) -> dict:
         "gap": round(r.score - opt, 6) if found else None,
         "converged_iteration": r.converged_iteration,
         "routes_sha256": _sha(_canon([list(map(int, c)) for c in r.path])),
+        "plan_cpu_s": round(plan_cpu, 4),
     }
     if keep_solution:
         row["_solution"] = json.dumps(r.to_dict())

@@ -15,6 +15,7 @@ DATA = ROOT / "benchmarks" / "data"
 SHARED = ROOT.parent / "shared"
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import aco_robustness  # noqa: E402
 import dmfb_tables  # noqa: E402
 import table1  # noqa: E402
 
@@ -70,6 +71,31 @@ def test_table1_campaign_runs_equal_direct_runs(tmp_path):
                 == (want.length, want.turns, want.converged_iteration, want.iterations,
                     want.abandoned_ants)
             assert r.best_turns_per_iteration == want.best_turns_per_iteration
+
+
+def test_robustness_campaign_runs_equal_direct_runs():
+    import numpy as np
+
+    from aco.iaca import IACA
+
+    rng = np.random.default_rng(5)
+    maps = []
+    for kind in ("blocky", "scattered"):
+        grid, _ = aco_robustness.draw_map(12, kind, rng)
+        maps.append({"size": 12, "kind": kind, "index": 0, "grid": grid})
+    plan = aco_robustness.variants([12], ["robust", "paper"], 100, True)
+    got, engine = aco_robustness.plan_runs(maps, plan, [0, 1], workers=0, scheduler=None)
+    assert engine.startswith("sequential")
+    assert len(got) == len(maps) * len(plan) * 2
+    for label, params, _ in plan:
+        for m in maps:
+            for seed in (0, 1):
+                r, cpu = got[label, aco_robustness.map_name(m), seed]
+                want = IACA(**params).plan(m["grid"], seed=seed)
+                assert r.path == [tuple(map(int, c)) for c in want.path], label
+                assert (r.score, r.iterations, r.stop_reason) == (
+                    want.score, want.iterations, want.stop_reason)
+                assert cpu is not None and cpu >= 0
 
 
 # --------------------------------------------------------------- copies of ../shared
