@@ -48,3 +48,15 @@ def campaign_options(ap: argparse.ArgumentParser, unit: str, compare_help: str) 
     )
     ap.add_argument("--scheduler", help="run on an existing Dask cluster (tcp://HOST:PORT)")
     ap.add_argument("--compare", metavar="FILE.json", help=compare_help)
+
+
+def engine_line(res, workers: int | None, scheduler: str | None, unit: str = "run") -> str:
+    """Where a benchmark's campaign ran (``res`` a :class:`scheduler.campaign.CampaignResult`),
+    and its wall time."""
+    if scheduler:
+        engine = f"dask cluster {scheduler} ({res.workers} workers)"
+    elif workers == 0:
+        engine = f"sequential (no dask, one {unit} after another)"
+    else:
+        engine = f"dask LocalCluster, {res.workers} workers"
+    return f"{engine}, campaign wall {res.wall_s:.1f} s"

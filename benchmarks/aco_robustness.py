@@ -45,7 +45,7 @@ from aco.mapgen import block_map, scattered_map
 from dmfb.io import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import campaign_options, machine  # noqa: E402
+from _common import campaign_options, engine_line, machine  # noqa: E402
 
 DEFAULT_MAP_SEED = 9_2026
 
@@ -108,13 +108,7 @@ def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | Non
             doc = json.loads(Path(row["solution"]).read_text())
             out[row["label"], row["problem"], row["seed"]] = (
                 result_from_dict(doc), row.get("plan_cpu_s"))
-    if scheduler:
-        engine = f"dask cluster {scheduler} ({res.workers} workers)"
-    elif workers == 0:
-        engine = "sequential (no dask, one run after another)"
-    else:
-        engine = f"dask LocalCluster, {res.workers} workers"
-    return out, f"{engine}, campaign wall {res.wall_s:.1f} s"
+    return out, engine_line(res, workers, scheduler)
 
 
 def pct(values: list[float], q: float) -> float:

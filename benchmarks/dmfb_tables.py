@@ -43,7 +43,7 @@ from scheduler.bounds import lower_bound
 from scheduler.cpsat import solve_subproblem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import campaign_options, cpsat_optima, machine  # noqa: E402
+from _common import campaign_options, cpsat_optima, engine_line, machine  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
@@ -183,13 +183,7 @@ def route_campaign(
             progress=sys.stderr.isatty(),
         )
         runs = runs_from_rows(res.rows)
-    if scheduler:
-        engine = f"dask cluster {scheduler} ({res.workers} workers)"
-    elif workers == 0:
-        engine = "sequential (no dask, one task after another)"
-    else:
-        engine = f"dask LocalCluster, {res.workers} workers"
-    engine += f", campaign wall {res.wall_s:.1f} s"
+    engine = engine_line(res, workers, scheduler, "task")
     if res.skipped:
         engine += f", {res.skipped} of {len(tasks)} rows resumed from {keep}"
     return {n: runs[n] for n in dict.fromkeys(t.problem for t in tasks)}, engine

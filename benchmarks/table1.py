@@ -52,7 +52,7 @@ from dmfb.io import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _common import campaign_options  # noqa: E402
+from _common import campaign_options, engine_line  # noqa: E402
 
 MAPS = [
     ("20x20", "g20_classic_weilei001"),
@@ -159,13 +159,7 @@ def plan_campaign(
                 )
             doc = json.loads(Path(row["solution"]).read_text())
             out.setdefault((row["problem"], row["label"]), []).append(result_from_dict(doc))
-    if scheduler:
-        engine = f"dask cluster {scheduler} ({res.workers} workers)"
-    elif workers == 0:
-        engine = "sequential (no dask, one run after another)"
-    else:
-        engine = f"dask LocalCluster, {res.workers} workers"
-    return out, f"{engine}, campaign wall {res.wall_s:.1f} s"
+    return out, engine_line(res, workers, scheduler)
 
 
 def machine() -> str:
