@@ -261,8 +261,8 @@ class LNSSolver:
         while len(units) > 1:
             if key[1] <= bound and key[0] == 0:
                 if not polished and self.polish:
-                    # At the bound only the cells can still improve: the droplets with slack
-                    # re-routed one at a time over as few new cells as they can.
+                    # At the bound only the cells can still improve: droplets, then close
+                    # pairs, re-routed over as few cells of their own as they can.
                     polished = True
                     try:
                         routes, key = self._polish_cells(view, res, routes, units, key,
@@ -372,7 +372,7 @@ class LNSSolver:
         singles = [u.droplets[0] for u in units if len(u.droplets) == 1]
         if not singles:
             return routes, key
-        pins = {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
+        pins = _pins(view)
 
         def own() -> dict[int, int]:
             counts: dict[Cell, int] = {}
@@ -399,7 +399,8 @@ class LNSSolver:
         for _ in range(2):
             mine = own()
             order = sorted((d for d in singles if mine[d]), key=lambda d: (-mine[d], d))
-            if not any([attempt([d]) for d in order]):
+            gains = [attempt([d]) for d in order]  # every droplet tried, gain or not
+            if not any(gains):
                 break
         pos = _positions(routes, key[1] + 1)
         misses = 0
@@ -432,14 +433,13 @@ class LNSSolver:
         for d in free:
             res.release(d)
         new = dict(routes)
-        pins = np.array([c for drop in view.droplets for c in (drop.source, drop.sink)])
+        # Free cells: the pins and the cells of every route that stays; each re-routed
+        # droplet's new route frees its cells for the next.
+        zone = np.ones((1, view.width, view.height), dtype=np.int16)
+        for cells in [list(_pins(view))] + [r for j, r in new.items() if j not in free]:
+            xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+            zone[0, xy[:, 0], xy[:, 1]] = 0
         for k, d in enumerate(free):
-            zone = np.ones((1, view.width, view.height), dtype=np.int16)
-            zone[0, pins[:, 0], pins[:, 1]] = 0
-            for j, r in new.items():
-                if j not in free[k:]:
-                    xy = np.asarray(r, dtype=np.int64).reshape(-1, 2)
-                    zone[0, xy[:, 0], xy[:, 1]] = 0
             stats = SearchStats()
             drop = view.droplets[d]
             try:
@@ -455,6 +455,8 @@ class LNSSolver:
                 return None
             new[d] = list(path)
             res.reserve(d, new[d])
+            xy = np.asarray(new[d], dtype=np.int64).reshape(-1, 2)
+            zone[0, xy[:, 0], xy[:, 1]] = 0
         return new
 
     def _exact(
@@ -562,14 +564,19 @@ def _positions(routes: Routes, n: int) -> np.ndarray:
     return out
 
 
+def _pins(view: TimeExpandedView) -> set[Cell]:
+    """The sources and sinks (not counted as used cells)."""
+    return {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
+
+
 def _objective(
     view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None
 ) -> tuple[int, ...]:
-    """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells)."""
+    """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells); at the
+    ``bound`` with no late droplet, used cells before the sum of arrivals."""
     arrivals = [len(r) - 1 for r in routes.values()]
     latest = max(arrivals)
-    pins = {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
-    cells = {c for r in routes.values() for c in r} - pins
+    cells = {c for r in routes.values() for c in r} - _pins(view)
     late = sum(a > deadline for a in arrivals)
     if bound is not None and latest <= bound and not late:
         return (late, latest, arrivals.count(latest), len(cells), sum(arrivals))
