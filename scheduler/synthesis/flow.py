@@ -184,11 +184,11 @@ def build_actuation(assay: Assay, arch: Architecture, schedule: Schedule,
             held = running_at(t)
             first = len(rows)
             # A droplet leaves through its output port the cycle after it reaches it.
-            gone = [d for d in sol.droplets
-                    if any(n.name == d.net and n.to_waste for n in sub.nets)]
+            drains = {n.name for n in sub.nets if n.to_waste}
+            gone = [d for d in sol.droplets if d.net in drains]
             for k in range(1, length + 1):
                 rows.append(sorted({d.at(k) for d in sol.droplets
-                                    if not (d in gone and d.arrival < k)} | set(held)))
+                                    if not (d.net in drains and d.arrival < k)} | set(held)))
             phases.append((first, length, f"route t={t} subproblem={sub.index}"))
             outputs += sorted((first + d.arrival, d.sink) for d in gone)
         if t == makespan:
