@@ -70,22 +70,30 @@ class Synthesis:
                    and (s.bound is None or s.bound <= 20))
 
 
+def _attempt(q: Problem, p: Problem, who: str, seed: int, work: float,
+             stays: list[DropletRoute], **opts) -> tuple[SubproblemSolution, bool]:
+    """``who``'s routes for ``q`` with ``stays`` added back, and whether they are routed and
+    break none of ``p``'s rules."""
+    from dmfb.validate import ILLEGAL_RULES, validate
+    from scheduler import route
+
+    ss = route(q, router=who, seed=seed, time_limit=work, **opts).subproblems[0]
+    if not ss.routed:
+        return ss, False
+    ss.droplets = ss.droplets + stays
+    sol = Solution(p.name, [ss], router=who, seed=seed)
+    return ss, not any(v.rule in ILLEGAL_RULES for v in validate(p, sol))
+
+
 def _within_limit(q: Problem, p: Problem, stays: list[DropletRoute],
                   first: SubproblemSolution, seed: int, work: float) -> SubproblemSolution:
     """``first`` (over the classic limit) or the exact router's routes within the limit;
     where the exact router proves there are none, its bound (> the limit) is kept."""
-    from dmfb.validate import ILLEGAL_RULES, validate
-    from scheduler import route
-
-    q20 = replace(q, timing_constraint=DEADLINES[0])
-    ss = route(q20, router="cpsat", seed=seed, time_limit=work).subproblems[0]
-    if ss.routed:
-        ss.droplets = ss.droplets + stays
-        sol = Solution(p.name, [ss], router="cpsat", seed=seed)
-        if not [v for v in validate(replace(p, timing_constraint=DEADLINES[0]), sol)
-                if v.rule in ILLEGAL_RULES]:
-            ss.reason = "routed by cpsat (within the limit)"
-            return ss
+    ss, ok = _attempt(replace(q, timing_constraint=DEADLINES[0]),
+                      replace(p, timing_constraint=DEADLINES[0]), "cpsat", seed, work, stays)
+    if ok:
+        ss.reason = "routed by cpsat (within the limit)"
+        return ss
     if ss.bound is not None and (first.bound is None or ss.bound > first.bound):
         first.bound = ss.bound
     return first
@@ -107,11 +115,7 @@ def _routable(sub: Subproblem, w: int, h: int) -> tuple[Subproblem, list[Droplet
 
 
 def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed: int,
-               improve: bool, work: float, tighten: bool = True
-               ) -> tuple[SubproblemSolution, int]:
-    from dmfb.validate import ILLEGAL_RULES, validate
-    from scheduler import route
-
+               improve: bool, work: float) -> tuple[SubproblemSolution, int]:
     core, stays = _routable(sub, arch.width, arch.height)
     if not core.nets:
         return SubproblemSolution(sub.index, True, stays, status="optimal", bound=0), \
@@ -130,14 +134,11 @@ def _route_one(name: str, arch: Architecture, sub: Subproblem, router: str, seed
         p = Problem(name, arch.width, arch.height, (replace(sub, index=1),), deadline)
         q = Problem(name, arch.width, arch.height, (core,), deadline)
         opts = {} if improve or who == "cpsat" else {"improve": False}
-        ss = route(q, router=who, seed=seed, time_limit=work, **opts).subproblems[0]
-        ss.droplets = ss.droplets + stays if ss.routed else ss.droplets
-        sol = Solution(name, [ss], router=who, seed=seed)
-        bad = [v for v in validate(p, sol) if v.rule in ILLEGAL_RULES]
-        if ss.routed and not bad:
+        ss, ok = _attempt(q, p, who, seed, work, stays, **opts)
+        if ok:
             if who != router:
                 ss.reason = f"routed by {who} (fallback)"
-            if (tighten and ss.latest_arrival > DEADLINES[0]
+            if (ss.latest_arrival > DEADLINES[0]
                     and (ss.bound is None or ss.bound <= DEADLINES[0])):
                 # Over the classic limit though the step's own bound is within it: the
                 # exact router finds routes within the limit or proves there are none.
