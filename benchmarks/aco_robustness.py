@@ -266,9 +266,8 @@ def _compare(runs: list[dict], path: Path) -> bool:
         return (x["variant"], x["size"], x["kind"], x["map"], x["seed"])
 
     before = {key(x): x for x in old}
-    diff = [k for k in (key(x) for x in runs)
-            if k not in before or any(before[k][f] != x[f] for f in RESULT_KEYS
-                                      for x in [next(r for r in runs if key(r) == k)])]
+    diff = [key(x) for x in runs
+            if key(x) not in before or any(before[key(x)][f] != x[f] for f in RESULT_KEYS)]
     if diff:
         print(f"{len(diff)} of {len(runs)} runs differ from {path}, e.g. {diff[:3]}")
         return False
