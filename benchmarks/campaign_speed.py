@@ -67,9 +67,10 @@ def main() -> None:
     tasks = cp.routing_tasks(args.problems, solvers, seeds)
     print(f"{len(tasks)} tasks: {' '.join(args.problems)} x {args.solvers} x seeds {seeds}; "
           f"machine {machine()}")
-    quiet = machine()["load"][0] < QUIET
+    load0 = machine()["load"][0]
+    quiet = load0 < QUIET
     if not quiet:
-        print(f"warning: load average {machine()['load'][0]} >= {QUIET}: other processes "
+        print(f"warning: load average {load0} >= {QUIET}: other processes "
               "share the cores, so the ratio measures them too")
     loads = {"before": machine()["load"]}
     runs = {}
