@@ -30,7 +30,6 @@ import numpy as np
 from aco.grid import SQRT2, Environment
 from aco.heuristics import MOVES8
 
-_DIRS = {(int(dr), int(dc)): k for k, (dr, dc) in enumerate(MOVES8)}
 _COST = [SQRT2 if (dr and dc) else 1.0 for dr, dc in MOVES8]
 
 
@@ -63,11 +62,6 @@ _COSTS = np.array(_COST)
 _COSTX = np.append(_COSTS, [0.0, 0.0])  # index -2 (no step) costs nothing
 
 
-def _kof(dr: np.ndarray, dc: np.ndarray) -> np.ndarray:
-    """Move index of the unit steps ``(dr, dc)`` (entries in -1..1; -1 for no move)."""
-    return _K_OF[(dr + 1) * 3 + (dc + 1)]
-
-
 def _splits(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> tuple[np.ndarray, ...]:
     """``(K1, N1, K2, N2)``, each of shape ``(split types, pairs)``: leg 1 of N1 moves K1,
     then N2 moves K2, from one vertex to the other (displacement ``(dr, dc)``).
@@ -78,20 +72,20 @@ def _splits(dr: np.ndarray, dc: np.ndarray, diagonals: bool) -> tuple[np.ndarray
     """
     sr, sc = np.sign(dr), np.sign(dc)
     adr, adc = np.abs(dr), np.abs(dc)
-    kr = _K_OF[3 * sr + 4]  # _kof(sr, 0)
-    kc = _K_OF[sc + 4]  # _kof(0, sc)
+    kr = _K_OF[3 * sr + 4]  # move (sr, 0)
+    kc = _K_OF[sc + 4]  # move (0, sc)
     if not diagonals:
         rows = [(kr, kc), (adr, adc), (kc, kr), (adc, adr)]
     else:
-        kd = _K_OF[3 * sr + sc + 4]  # _kof(sr, sc)
+        kd = _K_OF[3 * sr + sc + 4]  # move (sr, sc)
         m = np.minimum(adr, adc)
         ko = np.where(adr > adc, kr, kc)
         rest = np.abs(adr - adc)
         both = dr + dc
         a, b = both // 2, (dr - dc) // 2  # a (1, 1) + b (1, -1) = (dr, dc)
         odd = (both & 1) == 1
-        ka = _K_OF[4 * np.sign(a) + 4]  # _kof(sign a, sign a)
-        kb = _K_OF[2 * np.sign(b) + 4]  # _kof(sign b, -sign b)
+        ka = _K_OF[4 * np.sign(a) + 4]  # move (sign a, sign a)
+        kb = _K_OF[2 * np.sign(b) + 4]  # move (sign b, -sign b)
         aa, ab = np.abs(a), np.abs(b)
         rows = [
             (kr, kc, kd, ko, ka, kb),
@@ -137,7 +131,8 @@ def straighten_many(
     the way to its final result: a pass that produces a path seen before stops there.
     """
     w = env.grid.shape[1]
-    step_of = (MOVES8[:, 0] * w + MOVES8[:, 1]).tolist()
+    steps = MOVES8[:, 0] * w + MOVES8[:, 1]  # the flat offset of each move
+    step_of = steps.tolist()
     ray_flat = ray.reshape(-1)
     n = env.n_cells
     diagonals = env.connectivity == 8
@@ -217,7 +212,7 @@ def straighten_many(
         k1c = np.maximum(K1, 0)
         ok &= ray_flat[k1c * n + cu] >= N1
         # where leg 1 is too long the corner may lie off the map: look up cell 0 there
-        corner = np.where(ok, cu + N1 * _STEPS(w)[k1c], 0)
+        corner = np.where(ok, cu + N1 * steps[k1c], 0)
         ok &= ray_flat[np.maximum(K2, 0) * n + corner] >= N2
         first = np.where(has1, K1, K2)
         last = np.where(has2, K2, K1)
@@ -235,12 +230,12 @@ def straighten_many(
         # the improving pairs, row by row, best first (ties: in pair order, a stable sort)
         imp = np.flatnonzero(best_gain > 1e-9)
         if imp.size == 0:
-            active = []
             break
-        row_of = np.repeat(np.asarray(row_l), sizes)[imp]
+        row_all = np.repeat(np.asarray(row_l), sizes)
+        row_of = row_all[imp]
         order = imp[np.lexsort((-best_gain[imp], row_of))]
         bt = best_type[order]
-        shift = np.repeat(np.asarray(row_l) * mp, sizes)[order]
+        shift = row_all[order] * mp
         cand = list(zip(
             (u[order] - shift).tolist(), (v[order] - shift).tolist(), K1[bt, order].tolist(),
             np.maximum(N1[bt, order], 0).tolist(), K2[bt, order].tolist(),
@@ -323,13 +318,3 @@ def _take(path: list[int], cand: list[tuple], step_of: list[int]) -> list:
     taken.sort()
     return taken
 
-
-_STEP_CACHE: dict[int, np.ndarray] = {}
-
-
-def _STEPS(w: int) -> np.ndarray:  # noqa: N802 - a table, named like one
-    """The flat offset of each move on a map ``w`` cells wide."""
-    hit = _STEP_CACHE.get(w)
-    if hit is None:
-        hit = _STEP_CACHE[w] = MOVES8[:, 0] * w + MOVES8[:, 1]
-    return hit
