@@ -586,19 +586,10 @@ class AntPlanner:
         """Evaporate and deposit (``elite``: (edges, score) of an improved iteration-best)."""
         raise NotImplementedError  # pragma: no cover
 
-    def _improve(self, env: Environment, cells: np.ndarray) -> list[int] | None:
-        """An optional local search on the iteration-best path (flat cells); None = off."""
-        return None
-
     def _improve_many(self, env: Environment, paths: list[np.ndarray]) -> list | None:
-        """:meth:`_improve` of several paths (best first); None = no local search."""
-        out = []
-        for cells in paths:
-            better = self._improve(env, cells)
-            if better is None:
-                return out or None
-            out.append(better)
-        return out
+        """An optional local search on the iteration's best paths (flat cells, best first):
+        the improved paths, or None = off."""
+        return None
 
     # the run ----------------------------------------------------------------------------
     def plan(

@@ -191,11 +191,6 @@ class IACA(AntPlanner):
         """The default ``"robust"`` preset (distance-field heuristic, local search)."""
         return cls(preset="robust", **overrides)
 
-    def _improve(self, env: Environment, cells: np.ndarray) -> list[int] | None:
-        """With ``local_search``, the path straightened (:mod:`aco.localsearch`)."""
-        out = self._improve_many(env, [cells])
-        return None if out is None else out[0]
-
     def _improve_many(self, env: Environment, paths: list[np.ndarray]) -> list | None:
         """With ``local_search``, the paths straightened together
         (:func:`aco.localsearch.straighten_many`, with a cache of the paths met before)."""
