@@ -157,19 +157,15 @@ def _tables(env: Environment, n_ants: int) -> tuple[np.ndarray, ...]:
 
 
 def moves_to_goal(env: Environment) -> np.ndarray:
-    """The least number of moves from each cell to the goal (breadth-first search over the
-    reversed move graph); ``n_cells`` (more than any path has) where the goal is unreachable.
+    """The least number of moves from each cell to the goal (breadth-first search from the
+    goal); ``n_cells`` (more than any path has) where the goal is unreachable.
 
-    Each level looks only at the predecessors of the level before (``rev[j, k]``: the cell
-    whose move ``k`` leads to ``j``), so the search is linear in the cells.
+    Legal moves are symmetric (as :func:`aco.grid.distance_field` uses), so the predecessors
+    of a cell are its neighbours; each level looks only at the neighbours of the level before,
+    so the search is linear in the cells.
     """
     n = env.n_cells
     nbr = env.nbr
-    rev = np.full((n + 1, 8), n, dtype=np.int64)
-    src = np.arange(n)
-    for k in range(8):
-        ok = nbr[:, k] < n
-        rev[nbr[ok, k], k] = src[ok]
     dist = np.full(n + 1, n, dtype=np.int64)
     dist[n] = -1  # the sentinel: never a new cell
     goal = env.flat(env.goal)
@@ -178,7 +174,7 @@ def moves_to_goal(env: Environment) -> np.ndarray:
     level = 0
     while frontier.size:
         level += 1
-        cand = rev[frontier].ravel()
+        cand = nbr[frontier].ravel()
         cand = np.unique(cand[dist[cand] == n])
         dist[cand] = level
         frontier = cand
