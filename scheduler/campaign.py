@@ -865,11 +865,25 @@ def run_campaign(
                           os.fspath(out_path) if out_path is not None else None)
 
 
+_LEAN = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
+"""Dask settings for the embedded cluster. Its defaults (a 10 ms profiler in every worker, a
+100 ms memory monitor, a 20 ms event-loop tick) cost an idle 2-worker cluster about 15% of a
+core, measured; with these about 2%. Our tasks run in forked children with their own limits,
+so the worker-side profiler and memory monitor have nothing to add."""
+
+
 def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
               workers: int | None, address: str | None, bar: _Progress, split: bool) -> int:
     """Submit every task (or its subproblems), longest first; keep the rows as they finish."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster, as_completed
     from distributed.client import FutureCancelledError
 
@@ -883,12 +897,13 @@ def _run_dask(todo: Sequence[Task], keep: Callable[[dict], None], kw: dict,
         main = threading.current_thread() is threading.main_thread()
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+            with dask.config.set(_LEAN):  # read when the scheduler and workers start
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.CRITICAL)
+                client = Client(cluster)
         finally:
             if main:
                 signal.signal(signal.SIGINT, old)
-        client = Client(cluster)
     else:
         try:
             client = Client(address, timeout=20)
