@@ -75,6 +75,32 @@ class PlanResult:
         """Total ants that never reached the goal, over the run."""
         return int(sum(self.abandoned_per_iteration))
 
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> PlanResult:
+        """The result back from its :meth:`to_dict` (``None`` in a curve: no path yet)."""
+
+        def curve(values: list) -> list[float]:
+            return [float("inf") if v is None else v for v in values]
+
+        return cls(
+            algorithm=doc["algorithm"],
+            path=[(int(r), int(c)) for r, c in doc["path"]],
+            x=doc["x"],
+            y=doc["y"],
+            seed=doc["seed"],
+            iterations=doc["iterations"],
+            converged_iteration=doc["converged_iteration"],
+            best_length_per_iteration=curve(doc["best_length_per_iteration"]),
+            best_turns_per_iteration=list(doc["best_turns_per_iteration"]),
+            best_score_per_iteration=curve(doc["best_score_per_iteration"]),
+            trapped_per_iteration=list(doc["trapped_per_iteration"]),
+            abandoned_per_iteration=list(doc["abandoned_per_iteration"]),
+            elapsed_s=doc["elapsed_s"],
+            params=dict(doc["params"]),
+            preset=doc.get("preset"),
+            stop_reason=doc.get("stop_reason", ""),
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (paths as lists of ``[row, col]``)."""
         return {

@@ -42,6 +42,7 @@ import numpy as np
 from aco.exact import min_score_path, shortest_path
 from aco.grid import environment
 from aco.mapgen import block_map, scattered_map
+from aco.result import PlanResult
 from dmfb.io import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -86,8 +87,6 @@ def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | Non
     name, seed) and the engine's name."""
     import tempfile
 
-    from table1 import result_from_dict
-
     from scheduler.campaign import plan_tasks, run_campaign
 
     tasks = []
@@ -107,7 +106,7 @@ def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | Non
                                  f"{row['status']}: {row['reason']}")
             doc = json.loads(Path(row["solution"]).read_text())
             out[row["label"], row["problem"], row["seed"]] = (
-                result_from_dict(doc), row.get("plan_cpu_s"))
+                PlanResult.from_dict(doc), row.get("plan_cpu_s"))
     return out, engine_line(res, workers, scheduler)
 
 

@@ -101,32 +101,6 @@ def algorithms(n_iterations: int):
     ]
 
 
-def result_from_dict(doc: dict) -> PlanResult:
-    """A :class:`PlanResult` back from its ``to_dict`` (None in a curve: no path yet)."""
-
-    def curve(values: list) -> list[float]:
-        return [float("inf") if v is None else v for v in values]
-
-    return PlanResult(
-        algorithm=doc["algorithm"],
-        path=[tuple(c) for c in doc["path"]],
-        x=doc["x"],
-        y=doc["y"],
-        seed=doc["seed"],
-        iterations=doc["iterations"],
-        converged_iteration=doc["converged_iteration"],
-        best_length_per_iteration=curve(doc["best_length_per_iteration"]),
-        best_turns_per_iteration=list(doc["best_turns_per_iteration"]),
-        best_score_per_iteration=curve(doc["best_score_per_iteration"]),
-        trapped_per_iteration=list(doc["trapped_per_iteration"]),
-        abandoned_per_iteration=list(doc["abandoned_per_iteration"]),
-        elapsed_s=doc["elapsed_s"],
-        params=dict(doc["params"]),
-        preset=doc["preset"],
-        stop_reason=doc["stop_reason"],
-    )
-
-
 def plan_campaign(
     maps: list[str],
     seeds: list[int],
@@ -158,7 +132,7 @@ def plan_campaign(
                     f"{row['status']}: {row['reason']}"
                 )
             doc = json.loads(Path(row["solution"]).read_text())
-            out.setdefault((row["problem"], row["label"]), []).append(result_from_dict(doc))
+            out.setdefault((row["problem"], row["label"]), []).append(PlanResult.from_dict(doc))
     return out, engine_line(res, workers, scheduler)
 
 

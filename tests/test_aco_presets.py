@@ -152,3 +152,16 @@ def test_lookahead_multiplies_eta_by_the_straight_run():
     # from (1, 0): 5 free cells east (move 2), 1 north (move 0); by hand (1 + run / 10) ** 2
     assert ahead[i, 0, 2] / plain[i, 0, 2] == pytest.approx(1.5**2)
     assert ahead[i, 0, 0] / plain[i, 0, 0] == pytest.approx(1.1**2)
+
+
+def test_plan_result_round_trips_through_its_dict():
+    """PlanResult.from_dict(to_dict()) gives back the same figures and curves."""
+    from aco.iaca import IACA
+    from aco.result import PlanResult
+
+    grid = np.zeros((8, 8), dtype=int)
+    grid[2:6, 4] = 1
+    r = IACA(n_ants=6, n_iterations=4).plan(grid, seed=3)
+    back = PlanResult.from_dict(r.to_dict())
+    assert back.to_dict() == r.to_dict()
+    assert back.path == r.path and back.length == r.length
