@@ -219,8 +219,8 @@ class Reservations:
             self._apply(route, +1, self.parked[d])
 
     def _points(self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None):
-        """Flat indices into ``zone`` of the cells the route covers at cycles < its length,
-        and the parked tail: ``(idx, sink_or_None, first_tail_cycle)``."""
+        """Flat indices into ``zone`` of the cells the route covers at cycles < its length
+        (repeats included), and the parked tail: ``(idx, sink_or_None, first_tail_cycle)``."""
         w, h = self.view.width, self.view.height
         pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
         length = len(pos)
@@ -246,7 +246,9 @@ class Reservations:
         ys = cc[:, 1][:, None] + _OFFSETS[:, 1][None, :]
         tt = np.broadcast_to(tt[:, None], xs.shape)
         inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-        idx = np.unique((tt[inside] * w + xs[inside]) * h + ys[inside])
+        # Not deduplicated: a fancy-indexed ``zone[idx] += 1`` adds once per distinct index
+        # (numpy buffers it), which is the count of droplets a zone needs.
+        idx = (tt[inside] * w + xs[inside]) * h + ys[inside]
         sink = None
         if park and length < n and (keep is None or keep[length - 1]):
             sink = (int(pos[-1, 0]), int(pos[-1, 1]))

@@ -186,3 +186,16 @@ def test_campaign_file_names_problems_solvers_and_seeds(tmp_path):
     f.write_text('problems = ["examples"]\nsolver = "astar"\n')
     with pytest.raises(InputError, match="unknown key 'solver'"):
         cp.load_campaign_file(f)
+
+
+def test_lean_cluster_settings_name_real_dask_keys():
+    """Every setting the embedded cluster starts with is a key dask knows (a renamed or
+    misspelt key would silently leave the costly default on)."""
+    import dask
+    import distributed  # noqa: F401 - registers the distributed.* defaults
+
+    for key, value in cp._LEAN.items():
+        default = dask.config.get(key)  # KeyError for an unknown key
+        assert type(default) is type(value), key
+    with dask.config.set(cp._LEAN):
+        assert dask.config.get("distributed.worker.profile.enabled") is False

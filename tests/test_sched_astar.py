@@ -216,6 +216,16 @@ def test_reservations_agree_with_the_rules(case):
                 want = _free(view, 0, (x, y), t, walks)
                 assert res.allowed(0, (x, y), t) == want
                 assert bool(masks[min(t, res.cycles - 1), x, y]) == want
+    # The zone counts droplets, once each (the 3-pin and waste exemptions compare counts).
+    for t in range(res.cycles):
+        for x in range(view.width):
+            for y in range(view.height):
+                near = sum(
+                    any(max(abs(r[min(max(s, 0), len(r) - 1)][0] - x),
+                            abs(r[min(max(s, 0), len(r) - 1)][1] - y)) <= 1
+                        for s in (t - 1, t, t + 1) if s >= 0)
+                    for r in walks.values())
+                assert res.zone[t, x, y] == near
     # Rip-up restores the empty state exactly.
     for j in list(walks):
         res.release(j)
