@@ -64,11 +64,14 @@ from scheduler.prioritized import (
 )
 from scheduler.view import Reservations, TimeExpandedView
 
-__all__ = ["NEIGHBOURHOODS", "LNSSolver"]
+__all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "LNSSolver"]
 
 NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
 
 CELL_PENALTY = 4
+
+POLISH_FLOOR = 3.0
+"""Reference seconds of work the search at the bound may always take (see ``polish_work``)."""
 """Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
 
 EXACT_STATE_COST = 20
@@ -97,6 +100,10 @@ class LNSSolver:
       cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
     * ``polish``: at the bound, the cell polish gives up after ``polish`` x droplets pair
       moves without a gain, and this many LNS rounds without one follow (0: stop at once);
+    * ``polish_work``: the work at the bound (the polish and the rounds after it) is at most
+      this many times the work spent reaching the bound, or :data:`POLISH_FLOOR` seconds if
+      that is more: on a big chip only the cells can still improve there, and they must not
+      cost the whole budget a large problem is given;
     * ``reaction``: the ALNS weight update rate.
     """
 
@@ -114,6 +121,7 @@ class LNSSolver:
         exact_share: float = 0.8,
         exact_cells: int = 5000,
         polish: int = 2,
+        polish_work: float = 1.0,
         reaction: float = 0.2,
     ):
         if time_limit is not None and not time_limit > 0:
@@ -128,6 +136,8 @@ class LNSSolver:
             raise ValueError(f"exact_time must be positive, not {exact_time}")
         if not 0 <= exact_share < 1:
             raise ValueError(f"exact_share must be in [0, 1), not {exact_share}")
+        if not polish_work >= 0:
+            raise ValueError(f"polish_work must be >= 0, not {polish_work}")
         if not 0 < reaction <= 1:
             raise ValueError(f"reaction must be in (0, 1], not {reaction}")
         self.scheduler = scheduler
@@ -142,6 +152,7 @@ class LNSSolver:
         self.exact_share = exact_share
         self.exact_cells = exact_cells
         self.polish = polish
+        self.polish_work = polish_work
         self.reaction = reaction
         self.name = f"{scheduler.router.name}+lns"
         self.stats: dict[str, int] = {}
@@ -151,7 +162,7 @@ class LNSSolver:
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = ("scheduler time_limit wall_cap seed initial_share max_size exact_size "
-                 "exact_time exact_share exact_cells polish reaction").split()
+                 "exact_time exact_share exact_cells polish polish_work reaction").split()
         return {n: getattr(self, n) for n in names}
 
     # -- the whole subproblem ---------------------------------------------------------------
@@ -264,6 +275,9 @@ class LNSSolver:
                     # At the bound only the cells can still improve: droplets, then close
                     # pairs, re-routed over as few cells of their own as they can.
                     polished = True
+                    cap = max(self.polish_work * budget.spent, POLISH_FLOOR * WORK_PER_SECOND)
+                    if budget.left:
+                        budget = budget.share(min(1.0, cap / budget.left))
                     try:
                         routes, key = self._polish_cells(view, res, routes, units, key,
                                                          deadline, bound, budget, rng)

@@ -89,3 +89,26 @@ def test_cell_polish_keeps_the_latest_arrival_and_uses_fewer_cells():
             total += subproblem_metrics(sol, sub).used_cells
         cells[polish] = total
     assert cells[2] < cells[0]
+
+
+def test_work_at_the_bound_is_capped(monkeypatch):
+    """The polish and the rounds after it take at most ``polish_work`` x the work that
+    reached the bound (POLISH_FLOOR set to 0 here), so a big chip is not polished for its
+    whole budget; without the cap the same search polishes for longer."""
+    import scheduler.lns as lns
+    from dmfb.io import load_problem
+
+    p = load_problem("suite2/benchmark_9_minsik")
+    sub = p.subproblems[0]
+
+    def work(**kw) -> float:
+        sol = LNSSolver(PrioritizedScheduler(AStarRouter()), **kw).solve(p, sub)
+        assert sol.routed and sol.latest_arrival == sol.bound
+        return sol.work
+
+    reach = work(polish=0)  # stops as soon as the bound is met
+    monkeypatch.setattr(lns, "POLISH_FLOOR", 0.0)
+    capped = work(polish=2, polish_work=0.5)
+    free = work(polish=2, polish_work=100.0)
+    assert reach < capped <= 1.5 * reach + 0.05  # the last A* call may overrun the cap
+    assert free > capped
