@@ -375,6 +375,17 @@ def walk(
 
 _PADDED: dict = {}
 
+_PARK_ROW = np.eye(1, 8)[0]
+"""The parked state's heuristic row: a parked ant always "moves" by k = 0 from Z to Z."""
+
+
+def eta_buffer(rows: int) -> np.ndarray:
+    """An uninitialised ``(rows, 8)`` heuristic array whose buffer already holds the parked
+    state's row after it, so that :func:`_padded_eta` uses it without a copy."""
+    buf = np.empty((rows + 1, 8))
+    buf[rows] = _PARK_ROW
+    return buf[:rows]
+
 
 def _padded_eta(eta: np.ndarray) -> np.ndarray:
     """``eta`` with the parked state's row ``[1, 0, ..., 0]`` appended (cached per array; no
@@ -383,15 +394,13 @@ def _padded_eta(eta: np.ndarray) -> np.ndarray:
     if (
         isinstance(base, np.ndarray) and base.shape == (eta.shape[0] + 1, 8)
         and base.dtype == eta.dtype and base.flags.c_contiguous and eta.flags.c_contiguous
-        and base.ctypes.data == eta.ctypes.data and base[-1, 0] == 1.0 and not base[-1, 1:].any()
+        and base.ctypes.data == eta.ctypes.data and (base[-1] == _PARK_ROW).all()
     ):
         return base  # eta is already the head of a padded buffer (IACA's heuristic)
     hit = _PADDED.get(id(eta))
     if hit is not None and hit[0] is eta:
         return hit[1]
-    park = np.zeros((1, 8))
-    park[0, 0] = 1.0  # a parked ant always "moves" by k = 0 from Z to Z
-    out = np.concatenate([eta, park])
+    out = np.concatenate([eta, _PARK_ROW[None]])
     if len(_PADDED) >= 4:
         _PADDED.clear()
     _PADDED[id(eta)] = (eta, out)

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aco.colony import AntPlanner, euclid_table
+from aco.colony import AntPlanner, eta_buffer, euclid_table
 from aco.grid import Environment
 from aco.heuristics import TURN_MODES, direction_term, turning_term
 from aco.localsearch import rays, straighten_many
@@ -223,12 +223,10 @@ class IACA(AntPlanner):
         labels = np.arange(1, 9)
         gamma = turning_term(np.arange(9)[:, None], labels[None, :], self.turn_mode)  # (9, 8)
         n = env.n_cells
-        # one buffer with the walk's extra row for parked ants (see aco.colony._padded_eta),
-        # filled in place: no (n, 9, 8) temporaries, no copy in the walk
-        padded = np.empty((n * 9 + 1, 8))
-        padded[n * 9] = 0.0
-        padded[n * 9, 0] = 1.0
-        eta = padded[: n * 9].reshape(n, 9, 8)
+        # filled in place in a buffer that has the walk's parked row after it: no (n, 9, 8)
+        # temporaries, no copy in the walk
+        flat = eta_buffer(n * 9)
+        eta = flat.reshape(n, 9, 8)
         np.add(phi[:, None, :], gamma[None, :, :], out=eta)
         np.copyto(eta, 0.0, where=(env.nbr == n)[:, None, :])  # illegal moves
         np.power(eta, self.beta, out=eta)
@@ -237,7 +235,7 @@ class IACA(AntPlanner):
             # it without turning, so such moves are favoured (up to ``lookahead`` cells)
             run = np.minimum(self._ray_table(env).T, self.lookahead) / self.lookahead
             eta *= ((1.0 + run) ** self.lookahead_power)[:, None, :]
-        return padded[: n * 9]
+        return flat
 
     def _ray_table(self, env: Environment) -> np.ndarray:
         """:func:`aco.localsearch.rays` for ``env`` (computed once per map and run)."""

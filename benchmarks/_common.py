@@ -18,9 +18,17 @@ OPTIMA = HERE / "results" / "cpsat_optimum.json"
 
 
 def machine() -> str:
-    """One line naming the machine the figures were measured on, with its load now."""
+    """One line naming the machine the figures were measured on (its CPU model where Linux
+    says it), with its load now."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
     return (
         f"{platform.node()} {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"

@@ -35,24 +35,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from aco.baselines import AntColonySystem, AntSystem
+from aco import PLANNERS
 from aco.exact import fewest_turns_shortest, min_score_path, shortest_path
 from aco.grid import default_endpoints, load_map
-from aco.iaca import IACA
 from aco.result import PlanResult
 from dmfb.io import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _common import campaign_options, engine_line  # noqa: E402
+from _common import campaign_options, engine_line, machine  # noqa: E402
 
 MAPS = [
     ("20x20", "g20_classic_weilei001"),
@@ -88,9 +85,6 @@ def algorithm_specs(n_iterations: int) -> list[tuple[str, str, str, dict]]:
         # ours, not the paper's: the default preset (distance field, local search, patience)
         ("IACA (preset robust)", "IACA", "iaca", dict(preset="robust", n_iterations=n_iterations)),
     ]
-
-
-PLANNERS = {"as": AntSystem, "acs": AntColonySystem, "iaca": IACA}
 
 
 def algorithms(n_iterations: int):
@@ -134,23 +128,6 @@ def plan_campaign(
             doc = json.loads(Path(row["solution"]).read_text())
             out.setdefault((row["problem"], row["label"]), []).append(PlanResult.from_dict(doc))
     return out, engine_line(res, workers, scheduler)
-
-
-def machine() -> str:
-    """One line naming the machine and its load."""
-    load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
-    )
 
 
 def main(argv: list[str] | None = None) -> int:

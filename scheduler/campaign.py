@@ -69,7 +69,7 @@ GROUPS = ("assays", "suite1", "suite2", "examples")
 """Names that stand for a group of bundled benchmarks (``all`` is every group)."""
 
 PLAN_SOLVERS = ("iaca", "as", "acs")
-"""The single-robot planners a ``plan`` task may name (``aco.iaca`` / ``aco.baselines``)."""
+"""The single-robot planners a ``plan`` task may name (the keys of :data:`aco.PLANNERS`)."""
 
 STATUSES = {
     "ok": "every subproblem routed (or a path found) and the validator accepts it",
@@ -263,7 +263,7 @@ def plan_tasks(
     :data:`PLAN_SOLVERS`, params go to their constructor."""
     import numpy as np
 
-    from aco.grid import MapError, check_endpoints, default_endpoints, load_map
+    from aco.grid import MapError, as_grid, check_endpoints, default_endpoints, load_map
 
     seeds = [int(s) for s in seeds]
     out = []
@@ -271,10 +271,7 @@ def plan_tasks(
         try:
             if isinstance(m, tuple):
                 m, grid = m
-                grid = np.asarray(grid)
-                if grid.ndim != 2 or not grid.size or not np.isin(grid, (0, 1)).all():
-                    raise MapError("a map must be a non-empty 2-D array of 0 and 1", file=str(m))
-                grid = grid.astype(np.int8)
+                grid = as_grid(grid).astype(np.int8)
             else:
                 grid = load_map(m)
             d_start, d_goal = default_endpoints(grid)
@@ -417,14 +414,12 @@ def merge_parts(task: Task, parts: Sequence[dict], keep_solution: bool = False) 
 def _plan_row(task: Task, keep_solution: bool) -> dict:
     import numpy as np
 
-    from aco import exact
-    from aco.baselines import AntColonySystem, AntSystem
-    from aco.iaca import IACA
+    from aco import PLANNERS, exact
 
     p = task.payload
     grid = np.asarray(p["grid"], dtype=np.int8)
     start, goal = tuple(p["start"]), tuple(p["goal"])
-    cls = {"iaca": IACA, "as": AntSystem, "acs": AntColonySystem}[task.solver]
+    cls = PLANNERS[task.solver]
     try:
         planner = cls(**dict(task.params))
     except (TypeError, ValueError) as exc:

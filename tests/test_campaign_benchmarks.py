@@ -185,5 +185,7 @@ def test_plan_tasks_take_a_grid_drawn_in_memory(tmp_path):
     a, b = cp.run_task(mem[0]), cp.run_task(disk[0])
     assert a["status"] == "ok" and a["routes_sha256"] == b["routes_sha256"]
     assert a["optimum"] == b["optimum"] and a["score"] >= a["optimum"]
-    with pytest.raises(InputError, match="0 and 1"):
+    with pytest.raises(InputError, match=r"bad: map values must be 0 \(free\) or 1"):
         cp.plan_tasks([("bad", np.full((3, 3), 0.5))], solvers, [0])
+    with pytest.raises(InputError, match="bad: a map must be a non-empty 2-D array"):
+        cp.plan_tasks([("bad", np.zeros(4))], solvers, [0])

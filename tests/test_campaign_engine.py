@@ -199,3 +199,10 @@ def test_lean_cluster_settings_name_real_dask_keys():
         assert type(default) is type(value), key
     with dask.config.set(cp._LEAN):
         assert dask.config.get("distributed.worker.profile.enabled") is False
+
+
+def test_plan_solver_names_are_the_aco_planners():
+    """A campaign accepts exactly the planners ``aco.PLANNERS`` names."""
+    from aco import PLANNERS
+
+    assert set(cp.PLAN_SOLVERS) == set(PLANNERS)
