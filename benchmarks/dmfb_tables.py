@@ -1,9 +1,11 @@
 """Benchmark tables for the multi-droplet routers: IACA, prioritised A*, and the CP-SAT optimum.
 
 For each benchmark (the four assays, Suite I, Suite II) every router's solution is checked by
-the independent validator before it is counted. CP-SAT runs per subproblem (hinted with the
-A* solution) to prove the optimal latest arrival T and, at that T, the fewest used cells; its
-proven bound gives every router's gap to the optimum. Published peer figures (the evolutionary
+the independent validator before it is counted. CP-SAT's figures per subproblem (the optimal
+latest arrival T, proven, and at that T the fewest used cells) come from
+``benchmarks/cpsat_optimum.py``'s record, or, for a benchmark missing there (or with
+``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the prioritised A*
+solution; its proven bound gives every router's gap to the optimum. Published peer figures (the evolutionary
 router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand beside ours.
 
 The routing runs are a campaign on :mod:`scheduler.campaign` (one task per benchmark and
@@ -40,7 +42,6 @@ from dmfb.model import Solution, SubproblemSolution
 from dmfb.validate import ILLEGAL_RULES, validate
 from scheduler import route
 from scheduler.bounds import lower_bound
-from scheduler.cpsat import solve_subproblem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import campaign_options, cpsat_optima, engine_line, machine  # noqa: E402
@@ -90,8 +91,16 @@ def figures(problem, sol: Solution, violations: list[str], wall: float) -> dict:
     return {"wall": wall, "violations": violations, "subs": subs, "sol": sol}
 
 
-def campaign_tasks(names: list[str], seed: int, params: dict) -> list:
-    """One campaign task per benchmark and router (:data:`ROUTERS`, labelled so), in order."""
+CPSAT = ("cpsat", {"objective": "cells", "hint": "astar"}, "cpsat")
+"""The CP-SAT task of a benchmark with no cached optimum: optimal T, then fewest cells there,
+started from the prioritised A* solution."""
+
+
+def campaign_tasks(
+    names: list[str], seed: int, params: dict, cpsat: list[str] = (), cpsat_limit: float = 20.0
+) -> list:
+    """One campaign task per benchmark and router (:data:`ROUTERS`, labelled so), in order,
+    then a :data:`CPSAT` task of ``cpsat_limit`` seconds for each benchmark in ``cpsat``."""
     from scheduler.campaign import routing_tasks
 
     solvers = []
@@ -101,7 +110,22 @@ def campaign_tasks(names: list[str], seed: int, params: dict) -> list:
         if rest:
             p["improve"] = False
         solvers.append((name, p, router))
-    return routing_tasks(names, solvers, [seed])
+    tasks = routing_tasks(names, solvers, [seed])
+    if cpsat:
+        tasks += routing_tasks(list(cpsat), [CPSAT], [seed], time_limit=cpsat_limit)
+    return tasks
+
+
+def cpsat_from_run(problem, run: dict) -> list[dict]:
+    """The CP-SAT figures (as :func:`cached_cpsat` gives them) of a :data:`CPSAT` task's run."""
+    status = {ss.index: ss.status for ss in run["sol"].subproblems}
+    return [
+        {**{k: v for k, v in s.items() if k not in ("work", "reason")},
+         "status": status.get(s["index"], "unknown"),
+         "violations": list(run["violations"]),
+         "lb": lower_bound(problem, problem.subproblem(s["index"]))}
+        for s in run["subs"]
+    ]
 
 
 def runs_from_rows(rows: list[dict]) -> dict[str, dict[str, dict]]:
@@ -161,15 +185,18 @@ def route_campaign(
     workers: int | None,
     scheduler: str | None,
     keep: str | None,
+    cpsat: list[str] = (),
+    cpsat_limit: float = 20.0,
 ) -> tuple[dict, str]:
-    """Route every benchmark with every router as a campaign; the runs and the engine's name.
+    """Route every benchmark with every router (and CP-SAT for those in ``cpsat``) as a
+    campaign; the runs and the engine's name.
 
     ``keep``: a JSON-lines file to keep the rows in (a rerun resumes from it; the solutions go
     to a folder beside it); None: a temporary folder.
     """
     from scheduler.campaign import run_campaign
 
-    tasks = campaign_tasks(names, seed, params)
+    tasks = campaign_tasks(names, seed, params, cpsat, cpsat_limit)
     with tempfile.TemporaryDirectory(prefix="dmfb_tables_") as tmp:
         rows_path = Path(keep) if keep else Path(tmp) / "rows.jsonl"
         rows_path.parent.mkdir(parents=True, exist_ok=True)
@@ -187,36 +214,6 @@ def route_campaign(
     if res.skipped:
         engine += f", {res.skipped} of {len(tasks)} rows resumed from {keep}"
     return {n: runs[n] for n in dict.fromkeys(t.problem for t in tasks)}, engine
-
-
-def run_cpsat(problem, hints: Solution, limit: float, seed: int) -> list[dict]:
-    """CP-SAT per subproblem: optimal T (bound), then fewest cells at that T."""
-    out = []
-    for sub in problem.subproblems:
-        hint = next((s for s in hints.subproblems if s.index == sub.index and s.routed), None)
-        ss = solve_subproblem(
-            problem, sub, time_limit=limit, objective="cells", seed=seed, hint=hint
-        )
-        one = Solution(problem.name, [ss], router="cpsat")
-        found = validate(problem, one) if ss.routed else []
-        bad = [str(v) for v in found if v.rule in ILLEGAL_RULES]
-        m = subproblem_metrics(ss, sub) if ss.routed else None
-        out.append(
-            {
-                "index": sub.index,
-                "status": ss.status,
-                "routed": ss.routed,
-                "T": m.latest_arrival if m else None,
-                "bound": getattr(ss, "bound", None),
-                "cells": m.used_cells if m else None,
-                "cellset": sorted(m.cells) if m else [],
-                "pinset": _visited(ss),
-                "cpu": ss.cpu_time,
-                "violations": bad,
-                "lb": lower_bound(problem, sub),
-            }
-        )
-    return out
 
 
 def _visited(ss: SubproblemSolution) -> list:
@@ -473,7 +470,11 @@ def main(argv: list[str] | None = None) -> int:
     iaca = {k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.iaca_params)}
     params = {"iaca": iaca}
     cache = cpsat_optima(args.cpsat_results) if args.cpsat_results else {}
-    where = f"CP-SAT from {args.cpsat_results}" if cache else f"CP-SAT limit {args.cpsat_limit}s"
+    missing = [n for n in names if n not in cache]
+    where = f"CP-SAT from {args.cpsat_results}" if cache else ""
+    if missing:
+        where += ("; " if where else "") + (
+            f"CP-SAT on the engine for {len(missing)} benchmark(s), limit {args.cpsat_limit}s")
     if iaca:
         where += f"; IACA {iaca}"
     print(f"# seed {args.seed}; {where}; {machine()}", flush=True)
@@ -484,6 +485,8 @@ def main(argv: list[str] | None = None) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         keep=args.campaign,
+        cpsat=missing,
+        cpsat_limit=args.cpsat_limit,
     )
     print(f"# routed on: {engine}", flush=True)
     rows, raw = [], {}
@@ -492,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
         if name in cache:
             opt = cached_cpsat(problem, cache[name])
         else:
-            opt = run_cpsat(problem, runs["astar"]["sol"], args.cpsat_limit, args.seed)
+            opt = cpsat_from_run(problem, runs.pop("cpsat"))
         mine = summarize(name, runs, opt, peers)
         rows += mine
         raw[name] = {

@@ -43,6 +43,24 @@ def test_dmfb_tables_rows_give_the_direct_runs_figures(tmp_path):
         assert runs[router]["subs"][0]["routed"]
 
 
+def test_dmfb_tables_cpsat_task_gives_the_recorded_optimum(tmp_path):
+    """A benchmark without a cached CP-SAT record gets a CP-SAT task in the campaign; its
+    figures equal those ``benchmarks/cpsat_optimum.py`` recorded (T, bound, fewest cells)."""
+    from _common import cpsat_optima
+
+    name = "suite2/benchmark_1_minsik"
+    tasks = dmfb_tables.campaign_tasks([name], 0, {}, cpsat=[name], cpsat_limit=5.0)
+    assert [t.label for t in tasks] == [*dmfb_tables.ROUTERS, "cpsat"]
+    res = cp.run_campaign(tasks[-1:], tmp_path / "rows.jsonl", workers=0,
+                          solutions=tmp_path / "sol", progress=False)
+    problem = load_problem(name)
+    got = dmfb_tables.cpsat_from_run(problem, dmfb_tables.runs_from_rows(res.rows)[name]["cpsat"])
+    want = dmfb_tables.cached_cpsat(problem, cpsat_optima()[name])
+    keys = ("index", "status", "routed", "T", "bound", "cells", "lb")  # the cells may differ
+    assert [{k: g[k] for k in keys} for g in got] == [{k: w[k] for k in keys} for w in want]
+    assert got[0]["status"] == "optimal" and got[0]["violations"] == []
+
+
 def test_dmfb_tables_compare_finds_a_changed_figure(tmp_path, capsys):
     def record(t):
         return {"routers": {"iaca": {"violations": [], "subs": [
