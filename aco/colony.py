@@ -376,6 +376,7 @@ def walk(
 _PADDED: dict = {}
 
 _PARK_ROW = np.eye(1, 8)[0]
+_PARK_ROW.flags.writeable = False
 """The parked state's heuristic row: a parked ant always "moves" by k = 0 from Z to Z."""
 
 

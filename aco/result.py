@@ -77,7 +77,8 @@ class PlanResult:
 
     @classmethod
     def from_dict(cls, doc: dict[str, Any]) -> PlanResult:
-        """The result back from its :meth:`to_dict` (``None`` in a curve: no path yet)."""
+        """The result back from its :meth:`to_dict` (``None`` in a curve: no path yet);
+        ``iteration_mean_length`` is not in the dict and comes back empty."""
 
         def curve(values: list) -> list[float]:
             return [float("inf") if v is None else v for v in values]

@@ -2,10 +2,12 @@
 
 For every subproblem of the chosen benchmarks, :class:`scheduler.cpsat.CPSATSolver` proves the
 minimal latest arrival T (iterative deepening from the lower bound; optionally hinted with the
-prioritised A* solution, ``--hint astar``) and then, in a second solve at that T, looks for the
-fewest used cells (``--cells-limit``, 0 to skip). Every solution is checked by the validator
-before it is counted. Each benchmark file runs in a child process under an address-space limit
-(``--mem-limit``), so that its peak resident memory (``VmHWM``) is measured on its own.
+prioritised A* solution, ``--hint astar``, or the default solver's, IACA + LNS, ``--hint lns``:
+a hint at the lower bound proves the optimum at once) and then, in a second solve at that T,
+looks for the fewest used cells (``--cells-limit``, 0 to skip). Every solution is checked by
+the validator before it is counted. Each benchmark file runs in a child process under an
+address-space limit (``--mem-limit``), so that its peak resident memory (``VmHWM``) is
+measured on its own.
 
 Budgets are CP-SAT deterministic seconds (the same figures on any machine); the wall times
 depend on the machine and its load, printed with the results.
@@ -45,6 +47,7 @@ from dmfb.io import atomic_write_text, bundled_names, load_problem
 from dmfb.metrics import subproblem_metrics
 from dmfb.model import Solution
 from dmfb.validate import validate
+from scheduler.api import route
 from scheduler.bounds import lower_bound
 from scheduler.cpsat import CPSATSolver
 
@@ -70,9 +73,16 @@ def _check(problem, sub, ss) -> list[str]:
 def run_one(problem, sub, limit: float, args) -> dict:
     """Prove T for one subproblem, then (``--cells-limit``) the fewest cells at T; validate."""
     kw = {"workers": args.workers, "seed": args.seed, "strategy": args.strategy}
-    solver = CPSATSolver(time_limit=limit, hint=args.hint, **kw)
     wall = time.perf_counter()
-    ss = solver.solve(problem, sub)
+    if args.hint == "lns":
+        # the default solver's routes (IACA + LNS, default budget) as the upper bound and hint
+        first = route(problem, router="iaca", seed=args.seed, subproblems=[sub.index])
+        hint = first.subproblems[0] if first.subproblems[0].routed else None
+        hint_wall = time.perf_counter() - wall
+        ss = CPSATSolver(time_limit=limit, **kw).solve(problem, sub, hint=hint)
+    else:
+        hint_wall = None
+        ss = CPSATSolver(time_limit=limit, hint=args.hint, **kw).solve(problem, sub)
     wall = time.perf_counter() - wall
     bad = _check(problem, sub, ss)
     t = ss.latest_arrival if ss.routed else None
@@ -88,6 +98,7 @@ def run_one(problem, sub, limit: float, args) -> dict:
         "lb": lower_bound(problem, sub),
         "work": ss.work,
         "wall": round(wall, 3),
+        "hint_wall": None if hint_wall is None else round(hint_wall, 3),
         "cpu": round(ss.cpu_time, 3),
         "valid": ss.routed and not bad,
         "violations": bad[:5],
@@ -293,7 +304,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategy", choices=("deepening", "direct"), default="deepening")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--hint", choices=("astar",), default=None, help="start from A*'s routes")
+    ap.add_argument("--hint", choices=("astar", "lns"), default=None,
+                    help="start from the prioritised A* routes or the default solver's")
     ap.add_argument("--mem-limit", type=float, default=8e9, help="bytes of address space")
     ap.add_argument("-o", "--output", default=str(OUT))
     ap.add_argument("--table", action="store_true", help="print the tables of the JSON; no run")

@@ -4,9 +4,10 @@ For each benchmark (the four assays, Suite I, Suite II) every router's solution 
 the independent validator before it is counted. CP-SAT's figures per subproblem (the optimal
 latest arrival T, proven, and at that T the fewest used cells) come from
 ``benchmarks/cpsat_optimum.py``'s record, or, for a benchmark missing there (or with
-``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the prioritised A*
-solution; its proven bound gives every router's gap to the optimum. Published peer figures (the evolutionary
-router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand beside ours.
+``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the prioritised
+A* solution; its proven bound gives every router's gap to the optimum. Published peer figures
+(the evolutionary router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand
+beside ours.
 
 The routing runs are a campaign on :mod:`scheduler.campaign` (one task per benchmark and
 router, each validated on its worker): by default on an embedded Dask ``LocalCluster`` with one

@@ -69,10 +69,10 @@ __all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "LNSSolver"]
 NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
 
 CELL_PENALTY = 4
+"""Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
 
 POLISH_FLOOR = 3.0
 """Reference seconds of work the search at the bound may always take (see ``polish_work``)."""
-"""Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -278,10 +278,9 @@ class LNSSolver:
                     cap = max(self.polish_work * budget.spent, POLISH_FLOOR * WORK_PER_SECOND)
                     if budget.left:
                         budget = budget.share(min(1.0, cap / budget.left))
-                    try:
-                        routes, key = self._polish_cells(view, res, routes, units, key,
-                                                         deadline, bound, budget, rng)
-                    except OutOfBudget:
+                    routes, key, spent = self._polish_cells(view, res, routes, units, key,
+                                                            deadline, bound, budget, rng)
+                    if spent:  # the budget ended inside the polish: keep what it gained
                         break
                 if stale >= self.polish:
                     break
@@ -378,14 +377,15 @@ class LNSSolver:
         bound: int,
         budget: Budget,
         rng: np.random.Generator,
-    ) -> tuple[Routes, tuple]:
+    ) -> tuple[Routes, tuple, bool]:
         """Fewer cells at the latest arrival: each single-droplet net in turn (most cells of
         its own first), then random pairs of nets whose routes come close, re-routed over as
         few cells no other route uses as they can (:meth:`_cells_repair`); a change is kept
-        when the objective is not worse."""
+        when the objective is not worse. Returns the best routes, their objective and whether
+        the budget ran out (``res`` holds the routes returned)."""
         singles = [u.droplets[0] for u in units if len(u.droplets) == 1]
         if not singles:
-            return routes, key
+            return routes, key, False
         pins = _pins(view)
 
         def own() -> dict[int, int]:
@@ -410,27 +410,31 @@ class LNSSolver:
             routes, key = new, new_key
             return better
 
-        for _ in range(2):
-            mine = own()
-            order = sorted((d for d in singles if mine[d]), key=lambda d: (-mine[d], d))
-            gains = [attempt([d]) for d in order]  # every droplet tried, gain or not
-            if not any(gains):
-                break
-        pos = _positions(routes, key[1] + 1)
-        misses = 0
-        while len(singles) > 1 and misses < self.polish * len(singles):
-            budget.check()
-            d = singles[int(rng.integers(len(singles)))]
-            near = np.abs(pos[singles] - pos[d][None]).max(axis=2).min(axis=1).astype(float)
-            near[singles.index(d)] = np.inf
-            e = singles[int(np.argmin(near + rng.random(len(near))))]
-            self.stats["polish"] = self.stats.get("polish", 0) + 1
-            if attempt(list(rng.permutation([d, e]))):
-                misses = 0
-                pos = _positions(routes, key[1] + 1)
-            else:
-                misses += 1
-        return routes, key
+        try:
+            for _ in range(2):
+                mine = own()
+                order = sorted((d for d in singles if mine[d]), key=lambda d: (-mine[d], d))
+                gains = [attempt([d]) for d in order]  # every droplet tried, gain or not
+                if not any(gains):
+                    break
+            pos = _positions(routes, key[1] + 1)
+            misses = 0
+            while len(singles) > 1 and misses < self.polish * len(singles):
+                budget.check()
+                d = singles[int(rng.integers(len(singles)))]
+                near = np.abs(pos[singles] - pos[d][None]).max(axis=2).min(axis=1)
+                near = near.astype(float)
+                near[singles.index(d)] = np.inf
+                e = singles[int(np.argmin(near + rng.random(len(near))))]
+                self.stats["polish"] = self.stats.get("polish", 0) + 1
+                if attempt(list(rng.permutation([d, e]))):
+                    misses = 0
+                    pos = _positions(routes, key[1] + 1)
+                else:
+                    misses += 1
+        except OutOfBudget:
+            return routes, key, True  # _cells_repair left ``res`` holding ``routes``
+        return routes, key, False
 
     def _cells_repair(
         self,
@@ -443,7 +447,8 @@ class LNSSolver:
     ) -> Routes | None:
         """Re-route the droplets ``free`` in turn by ``latest``, each by space-time A* where a
         cycle on a cell no other route uses costs ``CELL_PENALTY`` cycles more (``res``
-        updated); None if one finds no route (``res`` as before)."""
+        updated); None if one finds no route (then, as when the budget runs out, ``res`` is
+        as before)."""
         for d in free:
             res.release(d)
         new = dict(routes)
@@ -453,6 +458,12 @@ class LNSSolver:
         for cells in [list(_pins(view))] + [r for j, r in new.items() if j not in free]:
             xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
             zone[0, xy[:, 0], xy[:, 1]] = 0
+        def undo(k: int) -> None:
+            for j in free[:k]:
+                res.release(j)
+            for j in free:
+                res.reserve(j, routes[j])
+
         for k, d in enumerate(free):
             stats = SearchStats()
             drop = view.droplets[d]
@@ -460,12 +471,13 @@ class LNSSolver:
                 path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
                              soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
             finally:
-                budget.charge(BOOKKEEPING * stats.units())
+                try:
+                    budget.charge(BOOKKEEPING * stats.units())
+                except OutOfBudget:
+                    undo(k)  # ``res`` as before, then the caller keeps its routes
+                    raise
             if path is None:
-                for j in free[:k]:
-                    res.release(j)
-                for j in free:
-                    res.reserve(j, routes[j])
+                undo(k)
                 return None
             new[d] = list(path)
             res.reserve(d, new[d])

@@ -175,3 +175,17 @@ def test_moves_to_goal_is_a_breadth_first_search(seed, h, w, density, cut, conn)
                 queue.append(p)
     expected = [dist.get(env.cell(i), env.n_cells) for i in range(env.n_cells)]
     assert moves_to_goal(env).tolist() == expected
+
+
+def test_iaca_heuristic_sits_in_a_padded_buffer():
+    """IACA's heuristic array comes with the walk's parked row already after it, so the walk
+    pads it without a copy (``aco.colony._padded_eta`` returns the buffer itself)."""
+    from aco.colony import _PARK_ROW, _padded_eta, eta_buffer
+
+    eta = eta_buffer(5)
+    eta[:] = 2.0
+    padded = _padded_eta(eta)
+    assert padded is eta.base and padded.shape == (6, 8)
+    assert (padded[-1] == _PARK_ROW).all() and (padded[:5] == 2.0).all()
+    other = np.full((5, 8), 2.0)  # a plain array is padded by a copy
+    assert _padded_eta(other).base is not other and (_padded_eta(other)[-1] == _PARK_ROW).all()

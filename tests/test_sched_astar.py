@@ -221,8 +221,8 @@ def test_reservations_agree_with_the_rules(case):
         for x in range(view.width):
             for y in range(view.height):
                 near = sum(
-                    any(max(abs(r[min(max(s, 0), len(r) - 1)][0] - x),
-                            abs(r[min(max(s, 0), len(r) - 1)][1] - y)) <= 1
+                    any(max(abs(r[min(s, len(r) - 1)][0] - x),
+                            abs(r[min(s, len(r) - 1)][1] - y)) <= 1
                         for s in (t - 1, t, t + 1) if s >= 0)
                     for r in walks.values())
                 assert res.zone[t, x, y] == near

@@ -97,18 +97,23 @@ def test_work_at_the_bound_is_capped(monkeypatch):
     whole budget; without the cap the same search polishes for longer."""
     import scheduler.lns as lns
     from dmfb.io import load_problem
+    from dmfb.metrics import subproblem_metrics
+    from dmfb.validate import ILLEGAL_RULES
 
     p = load_problem("suite2/benchmark_9_minsik")
     sub = p.subproblems[0]
 
-    def work(**kw) -> float:
+    def run(**kw) -> tuple[float, int]:
         sol = LNSSolver(PrioritizedScheduler(AStarRouter()), **kw).solve(p, sub)
         assert sol.routed and sol.latest_arrival == sol.bound
-        return sol.work
+        assert [v for v in validate(p, Solution(p.name, [sol])) if v.rule in ILLEGAL_RULES] == []
+        return sol.work, subproblem_metrics(sol, sub).used_cells
 
-    reach = work(polish=0)  # stops as soon as the bound is met
+    reach, cells = run(polish=0)  # stops as soon as the bound is met
     monkeypatch.setattr(lns, "POLISH_FLOOR", 0.0)
-    capped = work(polish=2, polish_work=0.5)
-    free = work(polish=2, polish_work=100.0)
+    capped, capped_cells = run(polish=2, polish_work=0.5)
+    free, free_cells = run(polish=2, polish_work=100.0)
     assert reach < capped <= 1.5 * reach + 0.05  # the last A* call may overrun the cap
     assert free > capped
+    # What the polish gained before the cap stopped it is kept.
+    assert free_cells <= capped_cells < cells
