@@ -20,7 +20,9 @@ Usage::
     python benchmarks/lns_variants.py --variant mix --seed 1 suite1/test_24_24_6
 
 Prints, per file, the latest arrival, the first solution's, the CP-SAT optimum and the CPU
-seconds, then the sums; every solution is validated before it counts.
+seconds, then the sums over the files routed and valid (and how many those are); every
+solution is validated by the independent validator before it counts. Each run appends its
+lines to ``benchmarks/results/lns_variants.md`` (``--out``).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import cpsat_optima, machine  # noqa: E402
 
-from dmfb.io import bundled_names, load_problem  # noqa: E402
-from dmfb.validate import validate  # noqa: E402
+from dmfb.io import atomic_write_text, bundled_names, load_problem  # noqa: E402
+from dmfb.validate import ILLEGAL_RULES, validate  # noqa: E402
 from scheduler import make_solver  # noqa: E402
 from scheduler.api import route  # noqa: E402
 from scheduler.astar import AStarRouter, SearchStats, astar  # noqa: E402
@@ -62,7 +64,8 @@ def conflicting_pairs(routes: dict, n: int) -> np.ndarray:
 class ConflictLNS(LNSSolver):
     """The default search after a conflict-based makespan descent (module doc)."""
 
-    def __init__(self, scheduler, *, size: int = 6, stage_until: float = 0.9, **kw):
+    def __init__(self, scheduler: PrioritizedScheduler, *, size: int = 6,
+                 stage_until: float = 0.9, **kw) -> None:
         kw.setdefault("initial_share", 0.1)
         super().__init__(scheduler, **kw)
         self.size = size
@@ -152,7 +155,7 @@ class ConflictLNS(LNSSolver):
 class MixLNS(LNSSolver):
     """The default search, each repair by the A* or the IACA router at random."""
 
-    def __init__(self, scheduler, *, p_astar: float = 0.5, **kw):
+    def __init__(self, scheduler: PrioritizedScheduler, *, p_astar: float = 0.5, **kw) -> None:
         super().__init__(scheduler, **kw)
         params = scheduler.get_params()
         params.pop("router")
@@ -177,12 +180,16 @@ def main() -> None:
     ap.add_argument("--variant", choices=("default", "conflict", "mix"), default="default")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=None)
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"
+                                          / "lns_variants.md"))
     args = ap.parse_args()
     names = args.names or [n for n in bundled_names()
                            if n.startswith(("suite1/test_24", "suite1/test_32"))]
     optima = cpsat_optima()
-    print(f"variant {args.variant}, seed {args.seed}, time limit {args.time_limit}; {machine()}")
-    total = best = 0
+    lines = [f"variant {args.variant}, seed {args.seed}, time limit {args.time_limit}; "
+             f"{machine()}"]
+    print(lines[0], flush=True)
+    total = best = counted = 0
     for name in names:
         problem = load_problem(name)
         solver = make_solver("iaca", seed=args.seed, time_limit=args.time_limit)
@@ -193,15 +200,21 @@ def main() -> None:
         sol = route(problem, solver)
         cpu = time.process_time() - cpu
         sub = sol.subproblems[0]
-        bad = [v for v in validate(problem, sol) if v.rule in ("static", "dynamic")]
+        bad = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES]
         opt = optima[name]["subproblems"][0]["T"] if name in optima else None
         first = solver.first.latest_arrival if solver.first and solver.first.routed else None
-        print(f"{name:24s} T={sub.latest_arrival} first={first} opt={opt} "
-              f"valid={not bad} cpu={cpu:.2f}", flush=True)
+        lines.append(f"{name:24s} T={sub.latest_arrival} first={first} opt={opt} "
+                     f"valid={not bad} cpu={cpu:.2f}")
+        print(lines[-1], flush=True)
         if sub.routed and not bad and opt:
             total += sub.latest_arrival
             best += opt
-    print(f"sum T {total}, sum of optima {best}")
+            counted += 1
+    lines.append(f"sum T {total}, sum of optima {best}, over {counted} of {len(names)} files")
+    print(lines[-1])
+    out = Path(args.out)
+    old = out.read_text() if out.exists() else ""
+    atomic_write_text(out, old + "\n".join(["```", *lines, "```", ""]) + "\n")
 
 
 if __name__ == "__main__":
