@@ -2,7 +2,7 @@
 
 For every subproblem of the chosen benchmarks, :class:`scheduler.cpsat.CPSATSolver` proves the
 minimal latest arrival T (iterative deepening from the lower bound; optionally hinted with the
-prioritised A* solution, ``--hint astar``, or the default solver's, IACA + LNS, ``--hint lns``:
+A* + LNS solution, ``--hint astar``, or the default solver's, IACA + LNS, ``--hint lns``:
 a hint at the lower bound proves the optimum at once) and then, in a second solve at that T,
 looks for the fewest used cells (``--cells-limit``, 0 to skip). Every solution is checked by
 the validator before it is counted. Each benchmark file runs in a child process under an
@@ -80,6 +80,8 @@ def run_one(problem, sub, limit: float, args) -> dict:
         hint = first.subproblems[0] if first.subproblems[0].routed else None
         hint_wall = time.perf_counter() - wall
         ss = CPSATSolver(time_limit=limit, **kw).solve(problem, sub, hint=hint)
+        pre = f"LNS hint T={hint.latest_arrival}" if hint is not None else "no LNS hint"
+        ss.reason = f"{pre}; {ss.reason}" if ss.reason else pre
     else:
         hint_wall = None
         ss = CPSATSolver(time_limit=limit, hint=args.hint, **kw).solve(problem, sub)
@@ -305,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--hint", choices=("astar", "lns"), default=None,
-                    help="start from the prioritised A* routes or the default solver's")
+                    help="start from the A* + LNS routes or the default solver's (IACA + LNS)")
     ap.add_argument("--mem-limit", type=float, default=8e9, help="bytes of address space")
     ap.add_argument("-o", "--output", default=str(OUT))
     ap.add_argument("--table", action="store_true", help="print the tables of the JSON; no run")

@@ -4,8 +4,8 @@ For each benchmark (the four assays, Suite I, Suite II) every router's solution 
 the independent validator before it is counted. CP-SAT's figures per subproblem (the optimal
 latest arrival T, proven, and at that T the fewest used cells) come from
 ``benchmarks/cpsat_optimum.py``'s record, or, for a benchmark missing there (or with
-``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the prioritised
-A* solution; its proven bound gives every router's gap to the optimum. Published peer figures
+``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the A* + LNS
+solution; its proven bound gives every router's gap to the optimum. Published peer figures
 (the evolutionary router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand
 beside ours.
 
@@ -35,6 +35,7 @@ import json
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from dmfb.io import atomic_write_text, bundled_names, load_problem, load_solution
@@ -94,11 +95,12 @@ def figures(problem, sol: Solution, violations: list[str], wall: float) -> dict:
 
 CPSAT = ("cpsat", {"objective": "cells", "hint": "astar"}, "cpsat")
 """The CP-SAT task of a benchmark with no cached optimum: optimal T, then fewest cells there,
-started from the prioritised A* solution."""
+started from the A* + LNS solution."""
 
 
 def campaign_tasks(
-    names: list[str], seed: int, params: dict, cpsat: list[str] = (), cpsat_limit: float = 20.0
+    names: list[str], seed: int, params: dict, cpsat: Sequence[str] = (),
+    cpsat_limit: float = 20.0,
 ) -> list:
     """One campaign task per benchmark and router (:data:`ROUTERS`, labelled so), in order,
     then a :data:`CPSAT` task of ``cpsat_limit`` seconds for each benchmark in ``cpsat``."""
@@ -186,7 +188,7 @@ def route_campaign(
     workers: int | None,
     scheduler: str | None,
     keep: str | None,
-    cpsat: list[str] = (),
+    cpsat: Sequence[str] = (),
     cpsat_limit: float = 20.0,
 ) -> tuple[dict, str]:
     """Route every benchmark with every router (and CP-SAT for those in ``cpsat``) as a
@@ -443,7 +445,8 @@ def main(argv: list[str] | None = None) -> int:
         metavar="ROWS.jsonl",
         help="keep the campaign's rows here (a rerun resumes; default: a temporary folder)",
     )
-    ap.add_argument("--cpsat-limit", type=float, default=20.0, help="seconds per subproblem")
+    ap.add_argument("--cpsat-limit", type=float, default=20.0,
+                    help="CP-SAT deterministic seconds per subproblem (both stages)")
     ap.add_argument("--out", default=str(HERE / "results" / "dmfb_tables"))
     ap.add_argument(
         "--iaca-params",

@@ -766,7 +766,7 @@ def _routes_by_index(view: TimeExpandedView, sol: SubproblemSolution | None):
 
 
 def _astar_hint(problem: Problem, sub: Subproblem, seed: int) -> SubproblemSolution | None:
-    """The prioritised A* solution of ``sub`` (None if it finds none)."""
+    """The default A* solution of ``sub``, A* + LNS (None if it finds none)."""
     from scheduler.api import route  # the scheduler imports this module lazily
 
     sol = route(problem, router="astar", seed=seed, subproblems=[sub.index]).subproblems[0]
@@ -789,7 +789,7 @@ class CPSATSolver:
     * ``horizon``: the last cycle considered (default: the view's, i.e. the timing constraint,
       or ``4 * (width + height)`` where that is looser); ``latest``: take T <= ``latest`` as
       given and skip the first stage (with ``objective="cells"``);
-    * ``hint``: ``"astar"`` to start from the prioritised A* solution (an upper bound and a
+    * ``hint``: ``"astar"`` to start from the A* + LNS solution (an upper bound and a
       solution hint), or None;
     * ``wall_cap``: a wall-clock safety net in seconds (default ``60 + 10 * time_limit``);
       when it fires the result's ``reason`` says so and the answer may depend on the machine;

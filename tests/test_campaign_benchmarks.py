@@ -56,7 +56,7 @@ def test_dmfb_tables_cpsat_task_gives_the_recorded_optimum(tmp_path):
     problem = load_problem(name)
     got = dmfb_tables.cpsat_from_run(problem, dmfb_tables.runs_from_rows(res.rows)[name]["cpsat"])
     want = dmfb_tables.cached_cpsat(problem, cpsat_optima()[name])
-    keys = ("index", "status", "routed", "T", "bound", "cells", "lb")  # the cells may differ
+    keys = ("index", "status", "routed", "T", "bound", "cells", "lb")  # the cell sets may differ
     assert [{k: g[k] for k in keys} for g in got] == [{k: w[k] for k in keys} for w in want]
     assert got[0]["status"] == "optimal" and got[0]["violations"] == []
 
