@@ -9,6 +9,7 @@ so that its peak memory can be read; the solution is validated before it counts.
 
     python benchmarks/scale.py                      # N = 32 48 64 96 128 192
     python benchmarks/scale.py --sizes 32 64 --router astar --seed 1
+    python benchmarks/scale.py --sizes 96 128 192 --polish-work 0.25 --out /tmp/scale_p
 
 Writes ``benchmarks/results/scale.{md,json}`` (the figures, seed and machine).
 """
@@ -86,14 +87,15 @@ def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
     return Problem(f"dense_{n}_s{seed}", n, n, (Subproblem(1, tuple(blocks), nets),), 20 * n)
 
 
-def _child(n: int, seed: int, router: str) -> None:
+def _child(n: int, seed: int, router: str, params: dict) -> None:
     """Route one chip and print its figures as JSON (run in a child process)."""
+    from dmfb.metrics import subproblem_metrics
     from dmfb.validate import ILLEGAL_RULES, validate
     from scheduler import route
 
     problem = dense_chip(n, seed)
     t0 = time.perf_counter()
-    sol = route(problem, router=router, seed=seed)
+    sol = route(problem, router=router, seed=seed, **params)
     wall = time.perf_counter() - t0
     ss = sol.subproblems[0]
     bad = [v for v in validate(problem, sol) if v.rule in ILLEGAL_RULES] if ss.routed else []
@@ -102,7 +104,8 @@ def _child(n: int, seed: int, router: str) -> None:
         "n": n, "seed": seed, "router": router, "routed": ss.routed, "valid": not bad,
         "T": ss.latest_arrival if ss.routed else None, "bound": ss.bound,
         "gap": ss.gap, "wall_s": round(wall, 2), "work_s": round(ss.work, 2),
-        "peak_rss_mb": round(rss), "reason": ss.reason,
+        "cells": subproblem_metrics(ss, problem.subproblems[0]).used_cells if ss.routed else None,
+        "peak_rss_mb": round(rss), "reason": ss.reason, "params": params,
     }))
 
 
@@ -112,17 +115,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="*", default=[32, 48, 64, 96, 128, 192])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--router", default="iaca")
+    ap.add_argument("--polish-work", type=float, default=None,
+                    help="the LNS's polish_work (default: the solver's own)")
     ap.add_argument("--out", default=str(HERE / "results" / "scale"))
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        _child(int(args.child[0]), int(args.child[1]), args.child[2])
+        _child(int(args.child[0]), int(args.child[1]), args.child[2], json.loads(args.child[3]))
         return 0
-    head = f"seed {args.seed}, router {args.router}, default budget; {machine()}"
+    params = {} if args.polish_work is None else {"polish_work": args.polish_work}
+    head = (f"seed {args.seed}, router {args.router}, default budget"
+            f"{', ' + json.dumps(params) if params else ''}; {machine()}")
     print(f"# {head}", flush=True)
     rows = []
     for n in args.sizes:
-        cmd = [sys.executable, __file__, "--child", str(n), str(args.seed), args.router]
+        cmd = [sys.executable, __file__, "--child", str(n), str(args.seed), args.router,
+               json.dumps(params)]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             row = {"n": n, "routed": False, "reason": done.stderr.strip().splitlines()[-1:]}
@@ -130,14 +138,14 @@ def main(argv: list[str] | None = None) -> int:
             row = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append(row)
         print(json.dumps(row), flush=True)
-    lines = ["| N | routed | valid | T | lower bound | gap | wall s | work s | peak RSS MB |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| N | routed | valid | T | lower bound | gap | wall s | work s | used cells "
+             "| peak RSS MB |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         gap = "-" if r.get("gap") is None else f"{100 * r['gap']:.1f}%"
         lines.append(
             f"| {r['n']} | {r.get('routed')} | {r.get('valid', '-')} | {r.get('T', '-')} | "
             f"{r.get('bound', '-')} | {gap} | {r.get('wall_s', '-')} | {r.get('work_s', '-')} | "
-            f"{r.get('peak_rss_mb', '-')} |"
+            f"{r.get('cells', '-')} | {r.get('peak_rss_mb', '-')} |"
         )
     table = "\n".join(lines)
     print(f"\n{head} (finished: {machine()})\n\n{table}")
