@@ -48,6 +48,8 @@ extra (:data:`CELL_PENALTY`), by the latest arrival, kept when the objective is 
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
@@ -470,12 +472,15 @@ class LNSSolver:
             try:
                 path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
                              soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
-            finally:
-                try:
+                budget.charge(BOOKKEEPING * stats.units())
+            except OutOfBudget:
+                undo(k)  # ``res`` as before, then the caller keeps its routes
+                raise
+            except BaseException:
+                # A real error must not be masked by the budget running out just now.
+                with contextlib.suppress(OutOfBudget):
                     budget.charge(BOOKKEEPING * stats.units())
-                except OutOfBudget:
-                    undo(k)  # ``res`` as before, then the caller keeps its routes
-                    raise
+                raise
             if path is None:
                 undo(k)
                 return None
