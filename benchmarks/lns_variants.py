@@ -218,4 +218,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from dmfb.errors import InputError
+
+    try:
+        main()
+    except InputError as exc:  # a bad name: one line, exit 2
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
