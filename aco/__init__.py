@@ -1,13 +1,21 @@
 """Single-agent grid path planning: IACA, Ant System, Ant Colony System, exact references.
 
->>> sorted(PLANNERS)
+>>> import aco
+>>> sorted(aco.PLANNERS)
 ['acs', 'as', 'iaca']
 """
 
-from aco.baselines import AntColonySystem, AntSystem
-from aco.iaca import IACA
+from __future__ import annotations
 
 __all__ = ["PLANNERS"]
 
-PLANNERS = {"iaca": IACA, "as": AntSystem, "acs": AntColonySystem}
-"""The ant-colony planners by their short names (the names the CLI and campaigns use)."""
+
+def __getattr__(name: str):
+    """``PLANNERS``: the ant-colony planners by their short names (the names the CLI and
+    campaigns use), built on first use so that importing ``aco.grid`` stays light."""
+    if name == "PLANNERS":
+        from aco.baselines import AntColonySystem, AntSystem
+        from aco.iaca import IACA
+
+        return {"iaca": IACA, "as": AntSystem, "acs": AntColonySystem}
+    raise AttributeError(f"module 'aco' has no attribute {name!r}")

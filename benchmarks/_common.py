@@ -1,5 +1,5 @@
-"""What every benchmark script shares: the machine record, the proven CP-SAT optima and the
-campaign options.
+"""What every benchmark script shares: the machine record, the proven CP-SAT optima, the
+campaign options and the runner of single-robot planning campaigns.
 
 >>> "cores" in machine()
 True
@@ -68,3 +68,28 @@ def engine_line(res, workers: int | None, scheduler: str | None, unit: str = "ru
     else:
         engine = f"dask LocalCluster, {res.workers} workers"
     return f"{engine}, campaign wall {res.wall_s:.1f} s"
+
+
+def plan_campaign_results(tasks: list, workers: int | None, scheduler: str | None,
+                          prefix: str) -> tuple[list, str]:
+    """Run single-robot ``plan`` tasks as a campaign (in a temporary folder): each row with
+    the :class:`aco.result.PlanResult` it kept, in task order, and :func:`engine_line`; a
+    row without a result ends the benchmark with its status."""
+    import sys
+    import tempfile
+
+    from aco.result import PlanResult
+    from scheduler.campaign import run_campaign
+
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        res = run_campaign(tasks, Path(tmp) / "rows.jsonl", workers=workers,
+                           scheduler_address=scheduler, solutions=Path(tmp) / "solutions",
+                           progress=sys.stderr.isatty())
+        out = []
+        for row in res.rows:
+            if not row.get("solution"):
+                raise SystemExit(f"{row['problem']} {row['label']} seed {row['seed']}: "
+                                 f"{row['status']}: {row['reason']}")
+            doc = json.loads(Path(row["solution"]).read_text())
+            out.append((row, PlanResult.from_dict(doc)))
+    return out, engine_line(res, workers, scheduler)

@@ -42,11 +42,10 @@ import numpy as np
 from aco.exact import min_score_path, shortest_path
 from aco.grid import environment
 from aco.mapgen import block_map, scattered_map
-from aco.result import PlanResult
 from dmfb.io import atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import campaign_options, engine_line, machine  # noqa: E402
+from _common import campaign_options, machine, plan_campaign_results  # noqa: E402
 
 DEFAULT_MAP_SEED = 9_2026
 
@@ -85,9 +84,7 @@ def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | Non
               scheduler: str | None) -> tuple[dict, str]:
     """Every (variant, map, seed) run as one campaign task: the results by (variant, map
     name, seed) and the engine's name."""
-    import tempfile
-
-    from scheduler.campaign import plan_tasks, run_campaign
+    from scheduler.campaign import plan_tasks
 
     tasks = []
     for label, params, on in plan:
@@ -95,19 +92,10 @@ def plan_runs(maps: list[dict], plan: list, seeds: list[int], workers: int | Non
             if m["size"] in on:
                 grid = m["grid"].astype(np.int8)
                 tasks += plan_tasks([(map_name(m), grid)], [("iaca", params, label)], seeds)
-    with tempfile.TemporaryDirectory(prefix="aco_robustness_") as tmp:
-        res = run_campaign(tasks, Path(tmp) / "rows.jsonl", workers=workers,
-                           scheduler_address=scheduler, solutions=Path(tmp) / "solutions",
-                           progress=sys.stderr.isatty())
-        out = {}
-        for row in res.rows:
-            if not row.get("solution"):
-                raise SystemExit(f"{row['problem']} {row['label']} seed {row['seed']}: "
-                                 f"{row['status']}: {row['reason']}")
-            doc = json.loads(Path(row["solution"]).read_text())
-            out[row["label"], row["problem"], row["seed"]] = (
-                PlanResult.from_dict(doc), row.get("plan_cpu_s"))
-    return out, engine_line(res, workers, scheduler)
+    rows, engine = plan_campaign_results(tasks, workers, scheduler, "aco_robustness_")
+    out = {(row["label"], row["problem"], row["seed"]): (r, row.get("plan_cpu_s"))
+           for row, r in rows}
+    return out, engine
 
 
 def pct(values: list[float], q: float) -> float:

@@ -37,7 +37,6 @@ import argparse
 import json
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -49,7 +48,7 @@ from dmfb.io import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _common import campaign_options, engine_line, machine  # noqa: E402
+from _common import campaign_options, machine, plan_campaign_results  # noqa: E402
 
 MAPS = [
     ("20x20", "g20_classic_weilei001"),
@@ -105,29 +104,15 @@ def plan_campaign(
 ) -> tuple[dict[tuple[str, str], list[PlanResult]], str]:
     """Every (map, algorithm row) run for every seed as one campaign; the results in seed
     order and the engine's name."""
-    from scheduler.campaign import plan_tasks, run_campaign
+    from scheduler.campaign import plan_tasks
 
     solvers = [(name, params, row) for row, _, name, params in algorithm_specs(n_iterations)]
     tasks = [t for m in maps for t in plan_tasks([m], solvers, seeds)]
-    with tempfile.TemporaryDirectory(prefix="table1_") as tmp:
-        res = run_campaign(
-            tasks,
-            Path(tmp) / "rows.jsonl",
-            workers=workers,
-            scheduler_address=scheduler,
-            solutions=Path(tmp) / "solutions",
-            progress=sys.stderr.isatty(),
-        )
-        out: dict[tuple[str, str], list[PlanResult]] = {}
-        for row in res.rows:
-            if not row.get("solution"):
-                raise SystemExit(
-                    f"{row['problem']} {row['label']} seed {row['seed']}: "
-                    f"{row['status']}: {row['reason']}"
-                )
-            doc = json.loads(Path(row["solution"]).read_text())
-            out.setdefault((row["problem"], row["label"]), []).append(PlanResult.from_dict(doc))
-    return out, engine_line(res, workers, scheduler)
+    rows, engine = plan_campaign_results(tasks, workers, scheduler, "table1_")
+    out: dict[tuple[str, str], list[PlanResult]] = {}
+    for row, r in rows:
+        out.setdefault((row["problem"], row["label"]), []).append(r)
+    return out, engine
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,8 +48,6 @@ extra (:data:`CELL_PENALTY`), by the latest arrival, kept when the objective is 
 
 from __future__ import annotations
 
-import contextlib
-
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
@@ -460,6 +458,7 @@ class LNSSolver:
         for cells in [list(_pins(view))] + [r for j, r in new.items() if j not in free]:
             xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
             zone[0, xy[:, 0], xy[:, 1]] = 0
+
         def undo(k: int) -> None:
             for j in free[:k]:
                 res.release(j)
@@ -469,17 +468,12 @@ class LNSSolver:
         for k, d in enumerate(free):
             stats = SearchStats()
             drop = view.droplets[d]
+            path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
+                         soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
             try:
-                path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
-                             soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
                 budget.charge(BOOKKEEPING * stats.units())
             except OutOfBudget:
                 undo(k)  # ``res`` as before, then the caller keeps its routes
-                raise
-            except BaseException:
-                # A real error must not be masked by the budget running out just now.
-                with contextlib.suppress(OutOfBudget):
-                    budget.charge(BOOKKEEPING * stats.units())
                 raise
             if path is None:
                 undo(k)
