@@ -53,8 +53,12 @@ import numpy as np
 from dmfb.model import Cell
 from scheduler.base import Goal
 from scheduler.view import Reservations, TimeExpandedView
+from scheduler.wavefront import cheapest_route, earliest_route, handles
 
-__all__ = ["AStarRouter", "SearchStats", "astar"]
+__all__ = ["METHODS", "AStarRouter", "SearchStats", "astar"]
+
+METHODS = ("auto", "heap")
+"""How :func:`astar` searches: the wavefront where it applies, or always the heap."""
 
 _W_CALL = 70
 """Work units per call (the open-state slices and goal tables aside)."""
@@ -75,6 +79,8 @@ class SearchStats:
     pushes: int = 0
     cells: int = 0
     """Mask cells built: time slices of the open states, static BFS, merge-heuristic scans."""
+    sweep_units: int = 0
+    """Work of the wavefront sweeps (:mod:`scheduler.wavefront`), already in units."""
 
     def add(self, other: SearchStats) -> None:
         """Add ``other``'s counts to these."""
@@ -82,6 +88,7 @@ class SearchStats:
         self.expansions += other.expansions
         self.pushes += other.pushes
         self.cells += other.cells
+        self.sweep_units += other.sweep_units
 
     def units(self) -> int:
         """The work of these counts in :mod:`scheduler.budget` units (module doc)."""
@@ -90,6 +97,7 @@ class SearchStats:
             + self.expansions * _W_EXPANSION
             + self.pushes * _W_PUSH
             + self.cells // _CELLS_PER_UNIT
+            + self.sweep_units
         )
 
 
@@ -97,7 +105,8 @@ class AStarRouter:
     """:class:`~scheduler.base.DropletRouter` running :func:`astar`.
 
     ``max_expansions`` bounds the expansions per call (None: unbounded, the deadline bounds
-    the search); with a bound the router is no longer ``complete``.
+    the search); with a bound the router is no longer ``complete``. ``method``: see
+    :func:`astar` (``"auto"``: the numpy wavefront wherever it applies).
     """
 
     name = "astar"
@@ -106,7 +115,7 @@ class AStarRouter:
     """Each route it returns arrives as early as the reservations allow (the scheduler's
     lower bound on the latest arrival relies on it)."""
 
-    def __init__(self, *, max_expansions: int | None = None):
+    def __init__(self, *, max_expansions: int | None = None, method: str = "auto"):
         if max_expansions is not None and (
             isinstance(max_expansions, bool) or int(max_expansions) != max_expansions
             or max_expansions < 1
@@ -114,7 +123,10 @@ class AStarRouter:
             raise ValueError(
                 f"max_expansions must be a positive integer or None, not {max_expansions!r}"
             )
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
         self.max_expansions = None if max_expansions is None else int(max_expansions)
+        self.method = method
         self.complete = self.max_expansions is None
         """Without an expansion bound A* finds a route whenever one exists (stalls included),
         so the scheduler need not try start stalls itself."""
@@ -124,10 +136,10 @@ class AStarRouter:
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
-        return {"max_expansions": self.max_expansions}
+        return {"max_expansions": self.max_expansions, "method": self.method}
 
     def __repr__(self) -> str:
-        return f"AStarRouter(max_expansions={self.max_expansions!r})"
+        return f"AStarRouter(max_expansions={self.max_expansions!r}, method={self.method!r})"
 
     def __call__(
         self,
@@ -144,7 +156,7 @@ class AStarRouter:
         try:
             return astar(
                 view, res, d, start, t0, goal, deadline,
-                max_expansions=self.max_expansions, stats=call,
+                max_expansions=self.max_expansions, stats=call, method=self.method,
             )
         finally:
             self.stats.add(call)
@@ -382,6 +394,7 @@ def astar(
     soft_zone: np.ndarray | None = None,
     penalty: int = 8,
     stats: SearchStats | None = None,
+    method: str = "auto",
 ) -> list[Cell] | None:
     """Droplet ``d``'s cheapest route from ``(start, t0)`` to ``goal`` by ``deadline``.
 
@@ -390,11 +403,22 @@ def astar(
     in a counted zone costs ``penalty`` cycles more. Returns the cells at cycles
     ``t0..t_goal`` (for a ``follow`` goal the route ends at the merge), or None if there is
     none by the deadline or ``max_expansions`` is reached. ``stats`` collects the counts.
+    ``method``: ``"auto"`` sweeps the wavefront (:mod:`scheduler.wavefront`, a route of the
+    same cost, found in numpy) wherever it applies (a fixed sink, no ``max_expansions``, no
+    start module), else runs the heap search; ``"heap"`` always runs the heap search.
     """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
     stats = SearchStats() if stats is None else stats
     stats.calls += 1
     if deadline < t0:
         return None
+    if method == "auto" and max_expansions is None and handles(view, d, goal):
+        stats.cells += (deadline + 1) * view.width * view.height  # the masks, as A* counts
+        if soft_zone is None:
+            return earliest_route(view, res, d, start, t0, goal, deadline, stats=stats)
+        return cheapest_route(view, res, d, start, t0, goal, deadline, soft_zone, penalty,
+                              stats=stats)
     sp = _Space(view, res, d, deadline, stats)
     if goal.follow is not None:
         if soft_zone is not None:

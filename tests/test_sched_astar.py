@@ -435,7 +435,7 @@ def test_router_declares_its_work_and_params():
     view = TimeExpandedView(Problem("p", 8, 8, (sub,), 30), sub)
     r = AStarRouter()
     assert r.name == "astar" and r.complete and r.optimal and r.work == 0
-    assert r.get_params() == {"max_expansions": None}
+    assert r.get_params() == {"max_expansions": None, "method": "auto"}
     assert AStarRouter(**r.get_params()).get_params() == r.get_params()
     r(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30)
     first = r.work
@@ -443,7 +443,12 @@ def test_router_declares_its_work_and_params():
     assert first > 0 and r.work == 2 * first  # deterministic: the same call, the same work
     stats = SearchStats()
     astar(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30, stats=stats)
-    assert stats.units() == first and stats.expansions >= 14
+    assert stats.units() == first and stats.sweep_units >= 14 * 8  # 14 sweeps at least
+    heap = SearchStats()
+    astar(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30, stats=heap, method="heap")
+    assert heap.expansions >= 14 and heap.sweep_units == 0
+    with pytest.raises(ValueError, match="method"):
+        AStarRouter(method="dfs")
     bounded = AStarRouter(max_expansions=3)
     assert not bounded.complete and bounded.optimal
     assert bounded(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30) is None

@@ -100,16 +100,14 @@ def test_time_reversed_search_is_accepted_too(problem):
         assert _illegal(problem, sol) == []
 
 
-def test_two_droplets_that_must_cross_one_waits():
+def test_two_droplets_that_must_cross_one_gives_way():
     sub = Subproblem(1, (), (Net("a", ((0, 2),), (4, 2)), Net("b", ((2, 0),), (2, 4))))
     p = Problem("cross", 5, 5, (sub,), timing_constraint=20)
     ss, sol = _solve(p)
     assert ss.routed and _illegal(p, sol) == []
     assert ss.latest_arrival > 4  # both cannot go straight through the middle at once
-    stalls = sum(
-        1 for d in ss.droplets for a, b in zip(d.route, d.route[1:], strict=False) if a == b
-    )
-    assert stalls > 0
+    # One of them waits or goes round: its route is longer than its distance (4).
+    assert max(len(d.route) - 1 for d in ss.droplets) > 4
 
 
 def test_three_pin_net_merges_on_a_tiny_chip():

@@ -1,0 +1,265 @@
+"""A droplet's earliest route by a space-time wavefront: breadth-first search one cycle at a time.
+
+Every move takes one cycle, so the earliest arrival is found by sweeping the set of cells a
+droplet can occupy at each cycle: ``reach[t+1] = grow(reach[t]) & open[t+1]``, where ``grow``
+adds the four neighbours (a stall keeps the cell) and ``open`` is the
+:class:`~scheduler.view.Reservations` mask. The first cycle at which the sink is reached and
+can be held for good is the earliest arrival, the same one space-time A* finds; the route is
+read back through the stored sweeps. Each sweep is a handful of numpy operations on one
+``width x height`` array, so a search costs the same whatever the congestion, where A* pays
+per expanded state in Python.
+
+Read back, a route prefers (from the sink backwards) cells that other routed droplets already
+use, so the solution uses fewer cells; then a stall, then the four steps in
+:data:`~scheduler.view.STEPS` order. The choice is deterministic.
+
+Handled here: a fixed sink (``Goal(cell)``, with or without ``park``), plain
+(:func:`earliest_route`) or with soft zones (:func:`cheapest_route`). A ``follow`` goal (a
+3-pin merge) and droplets starting inside a blockage are left to the heap search of
+:func:`scheduler.astar.astar`.
+
+Work (:mod:`scheduler.budget` units, added to :class:`~scheduler.astar.SearchStats`
+``sweep_units``): per sweep a fixed part and one unit per so many cells (numpy's call overhead
+dominates small chips, the cells big ones), per cycle read back a few; measured on the project
+VM for 12 x 12 to 192 x 192 arrays (about a microsecond a unit).
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> from scheduler.base import Goal
+>>> from scheduler.view import Reservations, TimeExpandedView
+>>> sub = Subproblem(1, (), (Net("a", ((0, 0),), (3, 2)),))
+>>> view = TimeExpandedView(Problem("p", 5, 5, (sub,), 20), sub)
+>>> route = earliest_route(view, Reservations(view), 0, (0, 0), 0, Goal((3, 2)), 20)
+>>> len(route) - 1, route[0], route[-1]
+(5, (0, 0), (3, 2))
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dmfb.model import Cell
+from scheduler.base import Goal
+from scheduler.view import STEPS, Reservations, TimeExpandedView
+
+if TYPE_CHECKING:
+    from scheduler.astar import SearchStats
+
+__all__ = ["earliest_route", "handles"]
+
+_W_SWEEP, _CELLS_SWEEP = 8, 1000
+"""A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
+_W_DP, _CELLS_DP = 10, 150
+"""A min-plus sweep: 10 units, plus one per 150 cells (10 us at 12 x 12, 53 us at 96)."""
+_W_BACK = 4
+"""Units per cycle read back (a Python step over five moves)."""
+
+
+def handles(view: TimeExpandedView, d: int, goal: Goal) -> bool:
+    """True if :func:`earliest_route` can search this goal for droplet ``d``."""
+    return goal.follow is None and view.start_block(d) is None
+
+
+def earliest_route(
+    view: TimeExpandedView,
+    res: Reservations,
+    d: int,
+    start: Cell,
+    t0: int,
+    goal: Goal,
+    deadline: int,
+    *,
+    stats: SearchStats | None = None,
+) -> list[Cell] | None:
+    """Droplet ``d``'s earliest route from ``(start, t0)`` to ``goal.cell`` by ``deadline``
+    (the cells at cycles ``t0..arrival``), or None; ``stats`` gets the work."""
+    if not handles(view, d, goal):
+        raise ValueError("earliest_route handles a fixed sink outside any start blockage")
+    w, h = view.width, view.height
+    spent = 0
+    try:
+        if deadline < t0:
+            return None
+        masks = res.allowed_masks(d)
+        last = masks.shape[0] - 1
+        passable = ~view.blocked
+        sx, sy = goal.cell
+        col = masks[:, sx, sy]
+        if goal.park:
+            col = np.logical_and.accumulate(col[::-1])[::-1]
+        x0, y0 = start
+        if not (passable[x0, y0] and masks[min(t0, last), x0, y0]):
+            return None
+        if start == goal.cell:
+            return [start] if col[min(t0, last)] else None
+        # A droplet never passes over its sink: the sink is only ever the last cell.
+        through = passable.copy()
+        through[sx, sy] = False
+        grid = np.zeros((w + 2, h + 2), dtype=bool)
+        inner = grid[1:-1, 1:-1]
+        inner[x0, y0] = True
+        sweeps = [inner.copy()]
+        arrival = None
+        for t in range(t0 + 1, deadline + 1):
+            grown = inner | grid[:-2, 1:-1] | grid[2:, 1:-1] | grid[1:-1, :-2] | grid[1:-1, 2:]
+            spent += _W_SWEEP + w * h // _CELLS_SWEEP
+            ok = masks[min(t, last)]
+            if grown[sx, sy] and ok[sx, sy] and col[min(t, last)]:
+                arrival = t
+                break
+            np.logical_and(grown, ok, out=inner)
+            inner &= through
+            if not inner.any():
+                return None
+            sweeps.append(inner.copy())
+        if arrival is None:
+            return None
+        spent += _W_BACK * len(sweeps)
+        return _read_back(res, d, sweeps, goal.cell, t0)
+    finally:
+        if stats is not None:
+            stats.sweep_units += spent
+
+
+def _read_back(
+    res: Reservations, d: int, sweeps: list[np.ndarray], sink: Cell, t0: int
+) -> list[Cell]:
+    """The route through ``sweeps`` (cycles ``t0..``) that ends at ``sink`` one cycle after
+    the last sweep."""
+    used = set()
+    for j, r in res.routes.items():
+        if j != d and len(r) > 1:
+            used.update(r)
+    out = [sink]
+    x, y = sink
+    for k in range(len(sweeps) - 1, -1, -1):
+        reach = sweeps[k]
+        w, h = reach.shape
+        best = None
+        for dx, dy in STEPS:
+            px, py = x + dx, y + dy
+            if 0 <= px < w and 0 <= py < h and reach[px, py]:
+                if (px, py) in used:
+                    best = (px, py)
+                    break
+                if best is None:
+                    best = (px, py)
+        x, y = best
+        out.append(best)
+    out.reverse()
+    return out
+
+
+def cheapest_route(
+    view: TimeExpandedView,
+    res: Reservations,
+    d: int,
+    start: Cell,
+    t0: int,
+    goal: Goal,
+    deadline: int,
+    soft_zone: np.ndarray,
+    penalty: int,
+    *,
+    stats: SearchStats | None = None,
+) -> list[Cell] | None:
+    """Droplet ``d``'s cheapest route to ``goal.cell`` by ``deadline`` where each cycle costs
+    1 and each cycle in a zone counted by ``soft_zone[t, x, y]`` costs ``penalty`` more per
+    count (parking in one: its cycles' worth up to the deadline, a zone that never ends 100
+    times more): the cost :func:`scheduler.astar.astar` minimises with ``soft_zone``, found
+    by one min-plus sweep per cycle. None if there is no route."""
+    if not handles(view, d, goal):
+        raise ValueError("cheapest_route handles a fixed sink outside any start blockage")
+    w, h = view.width, view.height
+    spent = 0
+    try:
+        if deadline < t0:
+            return None
+        masks = res.allowed_masks(d)
+        last = masks.shape[0] - 1
+        zlast = soft_zone.shape[0] - 1
+        passable = ~view.blocked
+        sx, sy = goal.cell
+        col = masks[:, sx, sy]
+        if goal.park:
+            col = np.logical_and.accumulate(col[::-1])[::-1]
+        x0, y0 = start
+        if not (passable[x0, y0] and masks[min(t0, last), x0, y0]):
+            return None
+        # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
+        # never ends (A*'s accounting, so that both find routes of one cost).
+        zs = soft_zone[np.minimum(np.arange(deadline + 1), zlast), sx, sy].astype(np.int64)
+        forever = int(soft_zone[zlast, sx, sy]) * penalty * 100
+        park = np.cumsum(zs[::-1])[::-1] * penalty + forever
+        big = np.int32(1 << 30)
+        through = passable.copy()
+        through[sx, sy] = False
+        cost = np.full((w + 2, h + 2), big, dtype=np.int32)
+        inner = cost[1:-1, 1:-1]
+        inner[x0, y0] = int(soft_zone[min(t0, zlast), x0, y0]) * penalty
+        if start == goal.cell:
+            return [start] if col[min(t0, last)] else None
+        layers = [inner.copy()]
+        best, best_t = big, None
+        for t in range(t0 + 1, deadline + 1):
+            if t - t0 >= best:
+                break  # every later arrival costs at least its cycles
+            low = np.minimum(
+                np.minimum(inner, cost[:-2, 1:-1]),
+                np.minimum(np.minimum(cost[2:, 1:-1], cost[1:-1, :-2]), cost[1:-1, 2:]),
+            )
+            spent += _W_DP + w * h // _CELLS_DP
+            step = 1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty
+            ok = masks[min(t, last)]
+            if low[sx, sy] < big and ok[sx, sy] and col[min(t, last)]:
+                total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
+                if total < best:
+                    best, best_t = total, t
+            new = np.where(ok & through & (low < big), low + step, big)
+            if not (new < big).any():
+                break
+            inner[...] = new
+            layers.append(new)
+        if best_t is None:
+            return None
+        spent += _W_BACK * (best_t - t0)
+        return _cost_back(res, d, layers[: best_t - t0], goal.cell, soft_zone, penalty, t0)
+    finally:
+        if stats is not None:
+            stats.sweep_units += spent
+
+
+def _cost_back(
+    res: Reservations, d: int, layers: list[np.ndarray], sink: Cell, soft_zone: np.ndarray,
+    penalty: int, t0: int,
+) -> list[Cell]:
+    """The cheapest route through the cost ``layers`` (cycles ``t0..``), ending at ``sink``."""
+    used = set()
+    for j, r in res.routes.items():
+        if j != d and len(r) > 1:
+            used.update(r)
+    zlast = soft_zone.shape[0] - 1
+    out = [sink]
+    x, y = sink
+    # The sink's predecessor: any cheapest neighbour in the last layer.
+    target = None
+    for k in range(len(layers) - 1, -1, -1):
+        layer = layers[k]
+        w, h = layer.shape
+        if target is None:
+            cands = [(x + dx, y + dy) for dx, dy in STEPS
+                     if 0 <= x + dx < w and 0 <= y + dy < h]
+            low = min(int(layer[c]) for c in cands)
+            picks = [c for c in cands if int(layer[c]) == low]
+        else:
+            picks = [(x + dx, y + dy) for dx, dy in STEPS
+                     if 0 <= x + dx < w and 0 <= y + dy < h
+                     and int(layer[x + dx, y + dy]) == target]
+        best = next((c for c in picks if c in used), picks[0])
+        x, y = best
+        out.append(best)
+        t = t0 + k
+        target = int(layer[x, y]) - 1 - int(soft_zone[min(t, zlast), x, y]) * penalty
+    out.reverse()
+    return out
