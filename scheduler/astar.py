@@ -25,6 +25,11 @@ then, at a sink, to cells other routed droplets already use (fewer used cells), 
 lower state index, so results are deterministic. States are encoded as
 ``t * width * height + x * height + y``.
 
+Wherever it applies (a fixed sink, no ``max_expansions``, a droplet outside any start module)
+:func:`astar` sweeps a wavefront instead (:mod:`scheduler.wavefront`, one numpy operation per
+cycle rather than one heap operation per state): a route of the same cost (the same earliest
+arrival; the same soft-zone cost), with its own ties; ``method="heap"`` forces the loop below.
+
 Work (:class:`AStarRouter` ``work``, :mod:`scheduler.budget` units, ~1 us of the reference
 machine): per call 70, per expansion 1, per pushed state 1, and one per 400 mask cells
 built (the time slices of the open states, the static BFS, the merge heuristic's scans).
@@ -414,7 +419,7 @@ def astar(
     if deadline < t0:
         return None
     if method == "auto" and max_expansions is None and handles(view, d, goal):
-        stats.cells += (deadline + 1) * view.width * view.height  # the masks, as A* counts
+        # The wavefront reads one slice of the reservations per sweep (in its sweep units).
         if soft_zone is None:
             return earliest_route(view, res, d, start, t0, goal, deadline, stats=stats)
         return cheapest_route(view, res, d, start, t0, goal, deadline, soft_zone, penalty,

@@ -362,8 +362,16 @@ class Reservations:
     def park_column(self, d: int, cell: Cell) -> np.ndarray:
         """``park[t]``: droplet ``d`` may be at ``cell`` from cycle ``t`` on for good
         (one column of :meth:`park_masks`, far cheaper)."""
-        col = self._cached(d)[:, cell[0], cell[1]]
+        col = self.allowed_column(d, cell)
         return np.logical_and.accumulate(col[::-1])[::-1]
+
+    def allowed_column(self, d: int, cell: Cell) -> np.ndarray:
+        """``ok[t]``: may droplet ``d`` be at ``cell`` at cycle ``t``? (every cycle held)"""
+        if d in self.routes:
+            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        if not self._has_mates(d):
+            return self.zone[:, cell[0], cell[1]] == 0
+        return self._cached(d)[:, cell[0], cell[1]]
 
     def _cached(self, d: int) -> np.ndarray:
         if d in self.routes:
@@ -407,7 +415,14 @@ class Reservations:
         return out
 
     def allowed_mask(self, d: int, t: int) -> np.ndarray:
-        """``mask[x, y]``: may droplet ``d`` be at ``(x, y)`` at cycle ``t``? (ignores blockages)"""
+        """``mask[x, y]``: may droplet ``d`` be at ``(x, y)`` at cycle ``t``? (ignores blockages)
+
+        For a droplet with no net-mate or waste-reservoir partner this reads one slice of the
+        zone counts, without building the masks of every cycle."""
+        if d in self.routes:
+            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        if not self._has_mates(d):
+            return self.zone[min(t, self.cycles - 1)] == 0
         return self.allowed_masks(d)[min(t, self.cycles - 1)].copy()
 
     def can_park(self, d: int, cell: Cell, t: int) -> bool:

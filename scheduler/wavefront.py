@@ -81,15 +81,13 @@ def earliest_route(
     try:
         if deadline < t0:
             return None
-        masks = res.allowed_masks(d)
-        last = masks.shape[0] - 1
         passable = ~view.blocked
         sx, sy = goal.cell
-        col = masks[:, sx, sy]
-        if goal.park:
-            col = np.logical_and.accumulate(col[::-1])[::-1]
+        # One slice of the reservations per sweep: no masks of every cycle are built.
+        col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
+        last = len(col) - 1
         x0, y0 = start
-        if not (passable[x0, y0] and masks[min(t0, last), x0, y0]):
+        if not (passable[x0, y0] and res.allowed_column(d, start)[min(t0, last)]):
             return None
         if start == goal.cell:
             return [start] if col[min(t0, last)] else None
@@ -104,11 +102,10 @@ def earliest_route(
         for t in range(t0 + 1, deadline + 1):
             grown = inner | grid[:-2, 1:-1] | grid[2:, 1:-1] | grid[1:-1, :-2] | grid[1:-1, 2:]
             spent += _W_SWEEP + w * h // _CELLS_SWEEP
-            ok = masks[min(t, last)]
-            if grown[sx, sy] and ok[sx, sy] and col[min(t, last)]:
+            if grown[sx, sy] and col[min(t, last)]:
                 arrival = t
                 break
-            np.logical_and(grown, ok, out=inner)
+            np.logical_and(grown, res.allowed_mask(d, t), out=inner)
             inner &= through
             if not inner.any():
                 return None
@@ -176,16 +173,14 @@ def cheapest_route(
     try:
         if deadline < t0:
             return None
-        masks = res.allowed_masks(d)
-        last = masks.shape[0] - 1
         zlast = soft_zone.shape[0] - 1
         passable = ~view.blocked
         sx, sy = goal.cell
-        col = masks[:, sx, sy]
-        if goal.park:
-            col = np.logical_and.accumulate(col[::-1])[::-1]
+        # One slice of the reservations per sweep: no masks of every cycle are built.
+        col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
+        last = len(col) - 1
         x0, y0 = start
-        if not (passable[x0, y0] and masks[min(t0, last), x0, y0]):
+        if not (passable[x0, y0] and res.allowed_column(d, start)[min(t0, last)]):
             return None
         # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
         # never ends (A*'s accounting, so that both find routes of one cost).
@@ -211,12 +206,11 @@ def cheapest_route(
             )
             spent += _W_DP + w * h // _CELLS_DP
             step = 1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty
-            ok = masks[min(t, last)]
-            if low[sx, sy] < big and ok[sx, sy] and col[min(t, last)]:
+            if low[sx, sy] < big and col[min(t, last)]:
                 total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
                     best, best_t = total, t
-            new = np.where(ok & through & (low < big), low + step, big)
+            new = np.where(res.allowed_mask(d, t) & through & (low < big), low + step, big)
             if not (new < big).any():
                 break
             inner[...] = new
