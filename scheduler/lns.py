@@ -21,13 +21,14 @@ Neighbourhoods (the choice adapts to what has paid off, ALNS-style roulette):
 * ``window``: the droplets near a random space-time point of a latest droplet's route;
 * ``random``: a random subset.
 
-Repairs: the per-droplet router (A* or IACA, through the scheduler's net routing, 3-pin
-merges included) re-inserts the freed nets in a new order (a latest one first, the rest
-shuffled); or, optionally (``exact_size``), the exact CP-SAT model of the freed droplets with
-the others fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small
-chip (cells x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once,
-hinted with the first solution: that is the exact repair of the largest neighbourhood, and it
-proves the optimum of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
+Repairs: a per-droplet router (space-time A* by default, or the scheduler's own, e.g. the IACA
+colony: ``repair_router``; through the scheduler's net routing, 3-pin merges included)
+re-inserts the freed nets in a new order (a latest one first, the rest shuffled); or,
+optionally (``exact_size``), the exact CP-SAT model of the freed droplets with the others
+fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small chip (cells
+x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once, hinted with
+the first solution: that is the exact repair of the largest neighbourhood, and it proves the
+optimum of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
 
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
@@ -51,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
-from scheduler.astar import SearchStats, astar
+from scheduler.astar import AStarRouter, SearchStats, astar
 from scheduler.base import Goal
 from scheduler.bounds import lower_bound
 from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
@@ -64,9 +65,12 @@ from scheduler.prioritized import (
 )
 from scheduler.view import Reservations, TimeExpandedView
 
-__all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "LNSSolver"]
+__all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "REPAIR_ROUTERS", "LNSSolver"]
 
 NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
+
+REPAIR_ROUTERS = ("astar", "same")
+"""The per-droplet router of the repairs: space-time A*, or the scheduler's own."""
 
 CELL_PENALTY = 4
 """Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
@@ -104,7 +108,13 @@ class LNSSolver:
       this many times the work spent reaching the bound, or :data:`POLISH_FLOOR` seconds if
       that is more: on a big chip only the cells can still improve there, and they must not
       cost the whole budget a large problem is given;
-    * ``reaction``: the ALNS weight update rate.
+    * ``reaction``: the ALNS weight update rate;
+    * ``repair_router``: the per-droplet router that re-inserts the freed nets (and finds a
+      latest net's route alone for ``blockers``): ``"astar"`` (the default), space-time A*
+      whatever the scheduler's router, or ``"same"``, the scheduler's own (the IACA colony
+      for ``iaca``). On the twelve 24 x 24 and 32 x 32 Suite I chips the IACA solver's summed
+      latest arrival over seeds 0-2 was 563 / 549 / 553 with A* repairs against 597 / 587 /
+      571 with the colony's (the optimum: 509).
     """
 
     def __init__(
@@ -123,6 +133,7 @@ class LNSSolver:
         polish: int = 2,
         polish_work: float = 1.0,
         reaction: float = 0.2,
+        repair_router: str = "astar",
     ):
         if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be positive, not {time_limit}")
@@ -140,6 +151,9 @@ class LNSSolver:
             raise ValueError(f"polish_work must be >= 0, not {polish_work}")
         if not 0 < reaction <= 1:
             raise ValueError(f"reaction must be in (0, 1], not {reaction}")
+        if repair_router not in REPAIR_ROUTERS:
+            raise ValueError(
+                f"repair_router must be one of {', '.join(REPAIR_ROUTERS)}, not {repair_router!r}")
         self.scheduler = scheduler
         self.time_limit = scheduler.time_limit if time_limit is None else float(time_limit)
         """None: the default for the subproblem's size (``budget.default_seconds``)."""
@@ -154,6 +168,12 @@ class LNSSolver:
         self.polish = polish
         self.polish_work = polish_work
         self.reaction = reaction
+        self.repair_router = repair_router
+        self._repairer = scheduler
+        if repair_router == "astar" and scheduler.router.name != "astar":
+            params = scheduler.get_params()
+            params["router"] = AStarRouter()
+            self._repairer = PrioritizedScheduler(**params)
         self.name = f"{scheduler.router.name}+lns"
         self.stats: dict[str, int] = {}
         self.first: SubproblemSolution | None = None
@@ -162,7 +182,8 @@ class LNSSolver:
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
         names = ("scheduler time_limit wall_cap seed initial_share max_size exact_size "
-                 "exact_time exact_share exact_cells polish polish_work reaction").split()
+                 "exact_time exact_share exact_cells polish polish_work reaction "
+                 "repair_router").split()
         return {n: getattr(self, n) for n in names}
 
     # -- the whole subproblem ---------------------------------------------------------------
@@ -351,7 +372,7 @@ class LNSSolver:
         got: Routes = {}
         ok = True
         for u in order:
-            placed = self.scheduler.route_unit(view, res, u, cap, budget)
+            placed = self._repairer.route_unit(view, res, u, cap, budget)
             if placed is None:
                 ok = False
                 break
@@ -576,7 +597,7 @@ class LNSSolver:
         for d, drop in enumerate(view.droplets):
             if d not in u.droplets:
                 alone.hold(d, drop.source)
-        return self.scheduler.route_unit(view, alone, u, view.horizon, budget)
+        return self._repairer.route_unit(view, alone, u, view.horizon, budget)
 
 
 def _positions(routes: Routes, n: int) -> np.ndarray:

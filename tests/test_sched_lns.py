@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -117,3 +118,26 @@ def test_work_at_the_bound_is_capped(monkeypatch):
     assert free > capped
     # What the polish gained before the cap stopped it is kept.
     assert free_cells <= capped_cells < cells
+
+
+def test_repairs_use_astar_by_default_or_the_schedulers_router():
+    from scheduler.ants import AntRouter
+
+    colony = PrioritizedScheduler(AntRouter(seed=0))
+    by_default = LNSSolver(colony)
+    assert by_default.get_params()["repair_router"] == "astar"
+    assert by_default._repairer.router.name == "astar" and by_default.name == "iaca+lns"
+    assert by_default._repairer.get_params()["seed"] == colony.seed
+    same = LNSSolver(colony, repair_router="same")
+    assert same._repairer is colony
+    astar_sched = PrioritizedScheduler(AStarRouter())
+    assert LNSSolver(astar_sched)._repairer is astar_sched  # already A*
+    with pytest.raises(ValueError, match="repair_router"):
+        LNSSolver(colony, repair_router="ants")
+    # Both give a legal routing that is never worse than the first solution.
+    p = _random_problem(3, n=8, nets=5)
+    sub = p.subproblems[0]
+    for solver in (by_default, same):
+        out = solver.solve(p, sub)
+        assert out.routed and validate(p, Solution(p.name, [out])) == []
+        assert out.latest_arrival <= solver.first.latest_arrival
