@@ -78,6 +78,10 @@ CELL_PENALTY = 4
 POLISH_FLOOR = 3.0
 """Reference seconds of work the search at the bound may always take (see ``polish_work``)."""
 
+ROUND_WORK = 300
+"""Work units charged per LNS round besides its repairs and reservation updates: choosing the
+neighbourhood and comparing objectives (0.3-0.4 ms a round on suite2/benchmark_6)."""
+
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
 
@@ -290,6 +294,7 @@ class LNSSolver:
         size = min(4, self.max_size, len(units))
         stale = 0
         polished = False
+        seen = 0  # the reservation work charged so far (the first reserves included)
         while len(units) > 1:
             if key[1] <= bound and key[0] == 0:
                 if not polished and self.polish:
@@ -344,6 +349,13 @@ class LNSSolver:
                 size = max(2, size - 1)
             elif stale and stale % 4 == 0:
                 size = min(self.max_size, len(units), size + 1)
+            # The round's own bookkeeping: its reservation updates and the choice of the
+            # neighbourhood and the objectives (routes and ``res`` agree here).
+            used, seen = res.work - seen, res.work
+            try:
+                budget.charge(used + ROUND_WORK)
+            except OutOfBudget:
+                break
         return routes
 
     def _repair(
@@ -416,19 +428,30 @@ class LNSSolver:
                     counts[c] = counts.get(c, 0) + 1
             return {d: sum(counts[c] == 1 for c in set(routes[d]) - pins) for d in singles}
 
+        seen = res.work
+
+        def charge() -> None:
+            # The attempt's reservation updates, once ``res`` holds ``routes`` again.
+            nonlocal seen
+            used, seen = res.work - seen, res.work
+            budget.charge(used)
+
         def attempt(free: list[int]) -> bool:
             nonlocal routes, key
             new = self._cells_repair(view, res, routes, free, key[1], budget)
             if new is None:
+                charge()
                 return False
             new_key = _objective(view, new, deadline, bound)
             if new_key > key:
                 for d in free:
                     res.release(d)
                     res.reserve(d, routes[d])
+                charge()
                 return False
             better = new_key < key
             routes, key = new, new_key
+            charge()
             return better
 
         try:

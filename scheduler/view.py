@@ -184,6 +184,9 @@ def _near(a: Cell, b: Cell) -> bool:
     return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
 
 
+UPDATE_WORK = 30
+"""Work units of one reservation update besides its cells (see :attr:`Reservations.work`)."""
+
 _OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
 
@@ -204,6 +207,11 @@ class Reservations:
         self._version = 0
         self._masks: dict[int, tuple[int, np.ndarray]] = {}
         self._parks: dict[int, tuple[int, np.ndarray]] = {}
+        self._pts: dict[int, tuple] = {}
+        self.work = 0
+        """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
+        of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
+        measured on 24 x 24 to 48 x 48 chips for L = 10-100)."""
 
     @property
     def cycles(self) -> int:
@@ -254,7 +262,8 @@ class Reservations:
             sink = (int(pos[-1, 0]), int(pos[-1, 1]))
         return idx, sink, length
 
-    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
+    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True, d: int | None = None
+               ) -> None:
         w, h = self.view.width, self.view.height
         self._version += 1
         # Cached masks are stale now: drop them (each is cycles x cells bytes, and a big chip
@@ -267,7 +276,14 @@ class Reservations:
             stop = None if park else 2
             self.zone[:stop, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
             return
-        idx, sink, first = self._points(route, park, self.cycles)
+        # A reserved route's points are kept for its release (they do not depend on the
+        # number of cycles held, which is always past the route's end).
+        pts = self._pts.pop(d, None) if sign < 0 else None
+        if pts is None:
+            pts = self._points(route, park, self.cycles)
+            if sign > 0 and d is not None:
+                self._pts[d] = pts
+        idx, sink, first = pts
         self.zone.reshape(-1)[idx] += sign
         if sink is not None:
             x, y = sink
@@ -293,9 +309,10 @@ class Reservations:
         if not route:
             raise ValueError(f"empty route for droplet {d}")
         self._grow(len(route) + 2)
+        self.work += UPDATE_WORK + len(route) // 2
         self.routes[d] = list(route)
         self.parked[d] = park
-        self._apply(route, +1, park)
+        self._apply(route, +1, park, d)
 
     def hold(self, d: int, cell: Cell) -> None:
         """Reserve droplet ``d`` at ``cell`` at cycle 0 only (it waits there, not yet routed)."""
@@ -305,7 +322,8 @@ class Reservations:
         """Remove droplet ``d``'s route (rip-up); returns it."""
         route = self.routes.pop(d)
         park = self.parked.pop(d)
-        self._apply(route, -1, park)
+        self.work += UPDATE_WORK + len(route) // 2
+        self._apply(route, -1, park, d)
         return route
 
     def _positions(self, j: int, t: int) -> list[Cell]:
