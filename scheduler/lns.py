@@ -304,8 +304,10 @@ class LNSSolver:
                     cap = max(self.polish_work * budget.spent, POLISH_FLOOR * WORK_PER_SECOND)
                     if budget.left:
                         budget = budget.share(min(1.0, cap / budget.left))
+                    before = res.work
                     routes, key, spent = self._polish_cells(view, res, routes, units, key,
                                                             deadline, bound, budget, rng)
+                    seen += res.work - before  # the polish charged its own updates
                     if spent:  # the budget ended inside the polish: keep what it gained
                         break
                 if stale >= self.polish:

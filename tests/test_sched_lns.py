@@ -141,3 +141,32 @@ def test_repairs_use_astar_by_default_or_the_schedulers_router():
         out = solver.solve(p, sub)
         assert out.routed and validate(p, Solution(p.name, [out])) == []
         assert out.latest_arrival <= solver.first.latest_arrival
+
+
+def test_each_reservation_update_is_charged_once(monkeypatch):
+    """The cell polish charges its own reservation updates; the rounds after it must not
+    charge them again (with updates made expensive, the work spent beyond the search's
+    reservation work is only the searches' own)."""
+    import scheduler.lns as lns
+    import scheduler.view as view_mod
+    from scheduler.budget import Budget
+
+    big = 10**8  # one update costs more than everything else the search charges
+    monkeypatch.setattr(view_mod, "UPDATE_WORK", big)
+    monkeypatch.setattr(lns, "POLISH_FLOOR", 1e9)  # the polish is not cut short either
+    made = []
+
+    class Recorded(view_mod.Reservations):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(lns, "Reservations", Recorded)
+    p = _random_problem(0, n=8, nets=4)
+    solver = LNSSolver(PrioritizedScheduler(AStarRouter()), exact_share=0.0, exact_size=0)
+    budget = Budget(1e9)
+    out = solver.solve(p, p.subproblems[0], budget=budget)
+    assert out.routed and solver.stats.get("rounds", 0) > 0  # rounds ran after the polish
+    res = made[0]  # the search's reservations (the others are the blockers' routes alone)
+    assert res.work >= 2 * big * solver.stats["rounds"]
+    assert 0 <= budget.spent - res.work < big
