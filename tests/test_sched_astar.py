@@ -22,7 +22,7 @@ from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, S
 from dmfb.validate import validate
 from scheduler.astar import AStarRouter, SearchStats, astar
 from scheduler.base import Goal
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import STEPS, Reservations, TimeExpandedView
 
 # -- independent statement of the rules --------------------------------------------------------
 
@@ -239,6 +239,51 @@ def test_hold_covers_cycle_zero_only():
     res.hold(1, (2, 0))
     assert not res.allowed(0, (1, 0), 0) and not res.allowed(0, (1, 0), 1)
     assert res.allowed(0, (1, 0), 2) and res.allowed(0, (2, 0), 3)
+
+
+def _zone_by_hand(res, w, h):
+    """``zone[t, x, y]`` from the rules: the droplets whose cell at t-1, t or t+1 is within
+    one step (a parked route stays on its last cell; an unparked one ends with it)."""
+    zone = np.zeros((res.cycles, w, h), dtype=int)
+    for j, route in res.routes.items():
+        for t in range(res.cycles):
+            cells = [route[min(s, len(route) - 1)] for s in (t - 1, t, t + 1)
+                     if s >= 0 and (res.parked[j] or s < len(route))]
+            for x in range(w):
+                for y in range(h):
+                    zone[t, x, y] += any(_near(c, (x, y)) for c in cells)
+    return zone
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(3, 6), st.integers(3, 6), st.integers(1, 5), st.data())
+def test_zone_counts_survive_any_reserve_release_hold_sequence(w, h, horizon, data):
+    """The zone indices kept for a release (and re-applied when the array grows) never go
+    stale: after every update the counts equal the rules' recount, and releasing all empties
+    the zone."""
+    nets = tuple(Net(f"n{i}", ((0, 0),), (w - 1, h - 1)) for i in range(4))
+    sub = Subproblem(1, (), nets)
+    view = TimeExpandedView(Problem("z", w, h, (sub,), None), sub, horizon=horizon)
+    res = Reservations(view)
+    cell = st.tuples(st.integers(0, w - 1), st.integers(0, h - 1))
+    step = st.sampled_from(STEPS)
+    for _ in range(data.draw(st.integers(1, 12))):
+        d = data.draw(st.integers(0, 3))
+        if d in res.routes:
+            res.release(d)
+        elif data.draw(st.booleans()):
+            res.hold(d, data.draw(cell))
+        else:
+            # Routes up to 4 x the horizon long: reserving one grows the zone array.
+            route = [data.draw(cell)]
+            for dx, dy in data.draw(st.lists(step, max_size=4 * horizon + 3)):
+                x, y = route[-1]
+                route.append((min(max(x + dx, 0), w - 1), min(max(y + dy, 0), h - 1)))
+            res.reserve(d, route, park=data.draw(st.booleans()))
+        assert (res.zone == _zone_by_hand(res, w, h)).all()
+    for d in list(res.routes):
+        res.release(d)
+    assert not res.zone.any()
 
 
 def test_follow_goal_merges_on_the_mates_route():
