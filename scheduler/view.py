@@ -391,6 +391,24 @@ class Reservations:
             return self.zone[:, cell[0], cell[1]] == 0
         return self._cached(d)[:, cell[0], cell[1]]
 
+    def mask_cost(self, d: int) -> int:
+        """Cells the next :meth:`allowed_masks` ``(d)`` computes: 0 when cached, or for a
+        droplet with no net-mate or waste partner (its masks are zone slices), else every
+        cycle's cells once, and once more per exempt route it subtracts."""
+        if not self._has_mates(d):
+            return 0
+        hit = self._masks.get(d)
+        if hit is not None and hit[0] == self._version:
+            return 0
+        me = self.view.droplets[d]
+        exempt = sum(
+            1 for j in self.routes
+            if j != d and (self.view.droplets[j].net_index == me.net_index
+                           or (me.net.to_waste and self.view.droplets[j].net.to_waste
+                               and me.sink == self.view.droplets[j].sink))
+        )
+        return self.zone.size * (1 + exempt)
+
     def _cached(self, d: int) -> np.ndarray:
         if d in self.routes:
             raise ValueError(f"droplet {d} is reserved; release it before routing it again")

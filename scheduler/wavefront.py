@@ -46,7 +46,7 @@ from scheduler.view import STEPS, Reservations, TimeExpandedView
 if TYPE_CHECKING:
     from scheduler.astar import SearchStats
 
-__all__ = ["earliest_route", "handles"]
+__all__ = ["cheapest_route", "earliest_route", "handles"]
 
 _W_SWEEP, _CELLS_SWEEP = 8, 1000
 """A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
@@ -54,6 +54,9 @@ _W_DP, _CELLS_DP = 10, 150
 """A min-plus sweep: 10 units, plus one per 150 cells (10 us at 12 x 12, 53 us at 96)."""
 _W_BACK = 4
 """Units per cycle read back (a Python step over five moves)."""
+_MASK_CELLS = 400
+"""Mask cells per unit where a droplet's masks of every cycle must be built (net-mates, waste
+partners; as :mod:`scheduler.astar` counts them)."""
 
 
 def handles(view: TimeExpandedView, d: int, goal: Goal) -> bool:
@@ -83,11 +86,14 @@ def earliest_route(
             return None
         passable = ~view.blocked
         sx, sy = goal.cell
+        spent += res.mask_cost(d) // _MASK_CELLS  # before the columns below build them
         # One slice of the reservations per sweep: no masks of every cycle are built.
         col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
         last = len(col) - 1
         x0, y0 = start
-        if not (passable[x0, y0] and res.allowed_column(d, start)[min(t0, last)]):
+        if view.blocked[sx, sy] or not passable[x0, y0]:
+            return None  # a sink in a blockage is never reached (the heap search agrees)
+        if not res.allowed_column(d, start)[min(t0, last)]:
             return None
         if start == goal.cell:
             return [start] if col[min(t0, last)] else None
@@ -176,11 +182,14 @@ def cheapest_route(
         zlast = soft_zone.shape[0] - 1
         passable = ~view.blocked
         sx, sy = goal.cell
+        spent += res.mask_cost(d) // _MASK_CELLS  # before the columns below build them
         # One slice of the reservations per sweep: no masks of every cycle are built.
         col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
         last = len(col) - 1
         x0, y0 = start
-        if not (passable[x0, y0] and res.allowed_column(d, start)[min(t0, last)]):
+        if view.blocked[sx, sy] or not passable[x0, y0]:
+            return None  # a sink in a blockage is never reached (the heap search agrees)
+        if not res.allowed_column(d, start)[min(t0, last)]:
             return None
         # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
         # never ends (A*'s accounting, so that both find routes of one cost).

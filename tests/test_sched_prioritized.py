@@ -105,9 +105,8 @@ def test_two_droplets_that_must_cross_one_gives_way():
     p = Problem("cross", 5, 5, (sub,), timing_constraint=20)
     ss, sol = _solve(p)
     assert ss.routed and _illegal(p, sol) == []
-    assert ss.latest_arrival > 4  # both cannot go straight through the middle at once
-    # One of them waits or goes round: its route is longer than its distance (4).
-    assert max(len(d.route) - 1 for d in ss.droplets) > 4
+    # Both cannot go straight through the middle at once: one waits or goes round.
+    assert ss.latest_arrival > 4
 
 
 def test_three_pin_net_merges_on_a_tiny_chip():

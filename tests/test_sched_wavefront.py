@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dmfb.model import Net, Problem, Rect, Subproblem
+from dmfb.model import WASTE, Net, Problem, Rect, Subproblem
 from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.view import Reservations, TimeExpandedView
@@ -77,15 +77,15 @@ def test_earliest_arrival_matches_the_heap_search(seed):
     view, res, d, rng = _random_case(seed)
     drop = view.droplets[d]
     for park in (True, False):
-        for deadline in (40, int(rng.integers(3, 15))):
+        for deadline, t0 in ((40, 0), (int(rng.integers(3, 15)), 0), (40, 3)):
             goal = Goal(drop.sink, park=park)
             assert handles(view, d, goal)
-            heap = astar(view, res, d, drop.source, 0, goal, deadline, method="heap")
-            wave = earliest_route(view, res, d, drop.source, 0, goal, deadline)
+            heap = astar(view, res, d, drop.source, t0, goal, deadline, method="heap")
+            wave = earliest_route(view, res, d, drop.source, t0, goal, deadline)
             assert (heap is None) == (wave is None)
             if wave is not None:
                 assert len(wave) == len(heap) and wave[0] == drop.source
-                _legal(view, res, d, wave, park=park)
+                _legal(view, res, d, wave, t0=t0, park=park)
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -97,18 +97,19 @@ def test_soft_zone_cost_matches_the_heap_search(seed):
     penalty = int(rng.integers(1, 9))
     deadline = int(rng.integers(5, 40))
     goal = Goal(drop.sink)
-    heap = astar(view, res, d, drop.source, 0, goal, deadline, soft_zone=zone, penalty=penalty,
+    t0 = int(rng.integers(0, 3))
+    heap = astar(view, res, d, drop.source, t0, goal, deadline, soft_zone=zone, penalty=penalty,
                  method="heap")
     stats = SearchStats()
-    wave = cheapest_route(view, res, d, drop.source, 0, goal, deadline, zone, penalty,
+    wave = cheapest_route(view, res, d, drop.source, t0, goal, deadline, zone, penalty,
                           stats=stats)
     assert (heap is None) == (wave is None)
     if wave is not None:
         assert stats.sweep_units > 0
-        _legal(view, res, d, wave)
-        assert len(wave) - 1 <= deadline
-        assert _soft_cost(wave, 0, zone, penalty, drop.sink, deadline) == _soft_cost(
-            heap, 0, zone, penalty, drop.sink, deadline)
+        _legal(view, res, d, wave, t0=t0)
+        assert t0 + len(wave) - 1 <= deadline
+        assert _soft_cost(wave, t0, zone, penalty, drop.sink, deadline) == _soft_cost(
+            heap, t0, zone, penalty, drop.sink, deadline)
 
 
 def test_auto_uses_the_wavefront_only_where_it_applies():
@@ -134,3 +135,28 @@ def test_no_route_when_the_sink_is_never_free():
     assert astar(view, res, 0, (0, 0), 0, Goal((4, 0)), 20, method="heap") is None
     zone = np.zeros((1, 5, 5), dtype=np.int16)
     assert cheapest_route(view, res, 0, (0, 0), 0, Goal((4, 0)), 20, zone, 4) is None
+
+
+def test_masks_of_droplets_with_mates_are_charged_and_blocked_goals_refused():
+    # Two droplets bound for one waste reservoir are exempt near it: the second one's masks
+    # of every cycle must be built, and the sweep charges that work.
+    a = Net("a", ((0, 0),), (6, 3), sink_name=WASTE)
+    b = Net("b", ((0, 6),), (6, 3), sink_name=WASTE)
+    sub = Subproblem(1, (), (a, b))
+    view = TimeExpandedView(Problem("w", 7, 7, (sub,), 30), sub)
+    assert view.droplets[0].net.to_waste and view.droplets[1].net.to_waste
+    res = Reservations(view)
+    res.reserve(0, astar(view, res, 0, (0, 0), 0, Goal((6, 3)), 30, method="heap"))
+    assert res.mask_cost(1) == res.zone.size * 2  # every cycle, once more for the partner
+    stats = SearchStats()
+    assert earliest_route(view, res, 1, (0, 6), 0, Goal((6, 3)), 30, stats=stats) is not None
+    assert res.mask_cost(1) == 0  # cached now
+    assert stats.sweep_units >= res.zone.size * 2 // 400
+    # A goal inside a blockage is never reached, as with the heap search.
+    blocked = Subproblem(1, (Rect(3, 3, 3, 3),), (Net("c", ((0, 0),), (5, 5)),))
+    bview = TimeExpandedView(Problem("b", 7, 7, (blocked,), 30), blocked)
+    bres = Reservations(bview)
+    assert astar(bview, bres, 0, (0, 0), 0, Goal((3, 3)), 30, method="heap") is None
+    assert earliest_route(bview, bres, 0, (0, 0), 0, Goal((3, 3)), 30) is None
+    zone = np.zeros((1, 7, 7), dtype=np.int16)
+    assert cheapest_route(bview, bres, 0, (0, 0), 0, Goal((3, 3)), 30, zone, 2) is None
