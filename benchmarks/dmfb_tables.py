@@ -3,11 +3,12 @@
 For each benchmark (the four assays, Suite I, Suite II) every router's solution is checked by
 the independent validator before it is counted. CP-SAT's figures per subproblem (the optimal
 latest arrival T, proven, and at that T the fewest used cells) come from
-``benchmarks/cpsat_optimum.py``'s record, or, for a benchmark missing there (or with
-``--cpsat-results ''``), from a CP-SAT task in the same campaign started from the A* + LNS
-solution; its proven bound gives every router's gap to the optimum. Published peer figures
-(the evolutionary router of Polaris-Yang/DMFB_tool, ``benchmarks/data/peers.json``) stand
-beside ours.
+``benchmarks/cpsat_optimum.py``'s records (``results/cpsat_optimum.json``, then Suite I's
+proofs from the A* + LNS start in ``results/cpsat_optimum_astar.json``), or, for a benchmark
+missing there (or with ``--cpsat-results ''``), from a CP-SAT task in the same campaign
+started from the A* + LNS solution; its proven bound gives every router's gap to the
+optimum. Published peer figures (the evolutionary router of Polaris-Yang/DMFB_tool,
+``benchmarks/data/peers.json``) stand beside ours.
 
 The routing runs are a campaign on :mod:`scheduler.campaign` (one task per benchmark and
 router, each validated on its worker): by default on an embedded Dask ``LocalCluster`` with one
@@ -458,8 +459,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--from-json", help="only re-summarise the suites of a dmfb_tables.json")
     ap.add_argument(
         "--cpsat-results",
-        default=str(HERE / "results" / "cpsat_optimum.json"),
-        help="reuse CP-SAT figures written by benchmarks/cpsat_optimum.py ('' to solve here)",
+        nargs="*",
+        default=[str(HERE / "results" / "cpsat_optimum.json"),
+                 str(HERE / "results" / "cpsat_optimum_astar.json")],
+        help="reuse CP-SAT figures written by benchmarks/cpsat_optimum.py, a later file's record "
+             "of a benchmark replacing an earlier one's ('' or none: solve here)",
     )
     args = ap.parse_args(argv)
     peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
@@ -473,9 +477,12 @@ def main(argv: list[str] | None = None) -> int:
         names += GROUPS.get(item, [item])
     iaca = {k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.iaca_params)}
     params = {"iaca": iaca}
-    cache = cpsat_optima(args.cpsat_results) if args.cpsat_results else {}
+    files = [f for f in args.cpsat_results if f]
+    cache: dict = {}
+    for f in files:
+        cache.update(cpsat_optima(f))
     missing = [n for n in names if n not in cache]
-    where = f"CP-SAT from {args.cpsat_results}" if cache else ""
+    where = f"CP-SAT from {', '.join(files)}" if cache else ""
     if missing:
         where += ("; " if where else "") + (
             f"CP-SAT on the engine for {len(missing)} benchmark(s), limit {args.cpsat_limit}s")
