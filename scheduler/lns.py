@@ -28,7 +28,7 @@ optionally (``exact_size``), the exact CP-SAT model of the freed droplets with t
 fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small chip (cells
 x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once, hinted with
 the first solution: that is the exact repair of the largest neighbourhood, and it proves the
-optimum of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
+optimum of every 12 x 12 and five of the six 16 x 16 Suite I chips within the default budget.
 
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
@@ -117,7 +117,7 @@ class LNSSolver:
       latest net's route alone for ``blockers``): ``"astar"`` (the default), space-time A*
       whatever the scheduler's router, or ``"same"``, the scheduler's own (the IACA colony
       for ``iaca``). On the twelve 24 x 24 and 32 x 32 Suite I chips the IACA solver's summed
-      latest arrival over seeds 0-2 was 563 / 549 / 553 with A* repairs against 597 / 587 /
+      latest arrival over seeds 0-2 was 564 / 560 / 559 with A* repairs against 597 / 588 /
       571 with the colony's (the optimum: 509).
     """
 
