@@ -86,15 +86,12 @@ def earliest_route(
             return None
         passable = ~view.blocked
         sx, sy = goal.cell
-        spent += res.mask_cost(d) // _MASK_CELLS  # before the columns below build them
-        # One slice of the reservations per sweep: no masks of every cycle are built.
-        col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
-        last = len(col) - 1
         x0, y0 = start
-        if view.blocked[sx, sy] or not passable[x0, y0]:
-            return None  # a sink in a blockage is never reached (the heap search agrees)
-        if not res.allowed_column(d, start)[min(t0, last)]:
+        spent += res.mask_cost(d) // _MASK_CELLS  # before _goal_column builds them
+        col = _goal_column(view, res, d, start, t0, goal)
+        if col is None:
             return None
+        last = len(col) - 1
         if start == goal.cell:
             return [start] if col[min(t0, last)] else None
         # A droplet never passes over its sink: the sink is only ever the last cell.
@@ -123,6 +120,21 @@ def earliest_route(
     finally:
         if stats is not None:
             stats.sweep_units += spent
+
+
+def _goal_column(
+    view: TimeExpandedView, res: Reservations, d: int, start: Cell, t0: int, goal: Goal
+) -> np.ndarray | None:
+    """``col[t]``: may droplet ``d`` take its goal at cycle ``t`` (and hold it, with
+    ``goal.park``)? None if the search cannot start: the start or the goal in a blockage (the
+    heap search never reaches such a goal either), or the start closed at ``t0``. One slice of
+    the reservations per sweep follows: no masks of every cycle are built."""
+    if view.blocked[goal.cell] or view.blocked[start]:
+        return None
+    col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
+    if not res.allowed_column(d, start)[min(t0, len(col) - 1)]:
+        return None
+    return col
 
 
 def _read_back(
@@ -182,15 +194,12 @@ def cheapest_route(
         zlast = soft_zone.shape[0] - 1
         passable = ~view.blocked
         sx, sy = goal.cell
-        spent += res.mask_cost(d) // _MASK_CELLS  # before the columns below build them
-        # One slice of the reservations per sweep: no masks of every cycle are built.
-        col = res.park_column(d, goal.cell) if goal.park else res.allowed_column(d, goal.cell)
-        last = len(col) - 1
         x0, y0 = start
-        if view.blocked[sx, sy] or not passable[x0, y0]:
-            return None  # a sink in a blockage is never reached (the heap search agrees)
-        if not res.allowed_column(d, start)[min(t0, last)]:
+        spent += res.mask_cost(d) // _MASK_CELLS  # before _goal_column builds them
+        col = _goal_column(view, res, d, start, t0, goal)
+        if col is None:
             return None
+        last = len(col) - 1
         # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
         # never ends (A*'s accounting, so that both find routes of one cost).
         zs = soft_zone[np.minimum(np.arange(deadline + 1), zlast), sx, sy].astype(np.int64)
