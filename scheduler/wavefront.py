@@ -51,7 +51,13 @@ __all__ = ["cheapest_route", "earliest_route", "handles"]
 _W_SWEEP, _CELLS_SWEEP = 8, 1000
 """A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
 _W_DP, _CELLS_DP = 10, 150
-"""A min-plus sweep: 10 units, plus one per 150 cells (10 us at 12 x 12, 53 us at 96)."""
+"""A min-plus sweep: 10 units, plus one per 150 cells (10 us at 12 x 12, 53 us at 96).
+
+These two were timed on the bare sweep; whole calls (masks, read-back) took 0.9-1.7 us per
+unit charged on 12 x 12 to 96 x 96 chips of this VM. Charging the whole calls (13 + cells/1100
+and 30 + cells/100) left the IACA solver unable to route suite1/test_24_24_4 within the default
+budget and its summed latest arrival over the twelve 24/32 files worse on seeds 1-2 (570 / 566
+against 560 / 559), so the cheaper charges stay."""
 _W_BACK = 4
 """Units per cycle read back (a Python step over five moves)."""
 _MASK_CELLS = 400
