@@ -108,8 +108,12 @@ def earliest_route(
         inner[x0, y0] = True
         sweeps = [inner.copy()]
         arrival = None
+        grown = np.empty((w, h), dtype=bool)
         for t in range(t0 + 1, deadline + 1):
-            grown = inner | grid[:-2, 1:-1] | grid[2:, 1:-1] | grid[1:-1, :-2] | grid[1:-1, 2:]
+            np.logical_or(inner, grid[:-2, 1:-1], out=grown)
+            grown |= grid[2:, 1:-1]
+            grown |= grid[1:-1, :-2]
+            grown |= grid[1:-1, 2:]
             spent += _W_SWEEP + w * h // _CELLS_SWEEP
             if grown[sx, sy] and col[min(t, last)]:
                 arrival = t
@@ -221,22 +225,29 @@ def cheapest_route(
             return [start] if col[min(t0, last)] else None
         layers = [inner.copy()]
         best, best_t = big, None
+        # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
+        fixed = 1 + soft_zone[0].astype(np.int32) * penalty if zlast == 0 else None
+        low = np.empty((w, h), dtype=np.int32)
         for t in range(t0 + 1, deadline + 1):
             if t - t0 >= best:
                 break  # every later arrival costs at least its cycles
-            low = np.minimum(
-                np.minimum(inner, cost[:-2, 1:-1]),
-                np.minimum(np.minimum(cost[2:, 1:-1], cost[1:-1, :-2]), cost[1:-1, 2:]),
-            )
+            np.minimum(inner, cost[:-2, 1:-1], out=low)
+            np.minimum(low, cost[2:, 1:-1], out=low)
+            np.minimum(low, cost[1:-1, :-2], out=low)
+            np.minimum(low, cost[1:-1, 2:], out=low)
             spent += _W_DP + w * h // _CELLS_DP
-            step = 1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty
+            step = fixed if fixed is not None else (
+                1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty)
             if low[sx, sy] < big and col[min(t, last)]:
                 total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
                     best, best_t = total, t
-            new = np.where(res.allowed_mask(d, t) & through & (low < big), low + step, big)
-            if not (new < big).any():
+            ok = res.allowed_mask(d, t)
+            ok &= through
+            ok &= low < big
+            if not ok.any():
                 break
+            new = np.where(ok, low + step, big)
             inner[...] = new
             layers.append(new)
         if best_t is None:
