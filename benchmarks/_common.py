@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import platform
+from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -42,6 +43,16 @@ def cpsat_optima(path: str | os.PathLike = OPTIMA) -> dict:
     if not p.exists():
         return {}
     return json.loads(p.read_text())["runs"]
+
+
+def merged_cpsat_optima(paths: Sequence[str | os.PathLike]) -> dict:
+    """:func:`cpsat_optima` of several files, a later file's record of a benchmark replacing
+    an earlier one's (empty names skipped)."""
+    out: dict = {}
+    for path in paths:
+        if str(path):
+            out.update(cpsat_optima(path))
+    return out
 
 
 def campaign_options(ap: argparse.ArgumentParser, unit: str, compare_help: str) -> None:

@@ -47,7 +47,7 @@ from scheduler import route
 from scheduler.bounds import lower_bound
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import campaign_options, cpsat_optima, engine_line, machine  # noqa: E402
+from _common import campaign_options, engine_line, machine, merged_cpsat_optima  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
@@ -478,9 +478,7 @@ def main(argv: list[str] | None = None) -> int:
     iaca = {k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.iaca_params)}
     params = {"iaca": iaca}
     files = [f for f in args.cpsat_results if f]
-    cache: dict = {}
-    for f in files:
-        cache.update(cpsat_optima(f))
+    cache = merged_cpsat_optima(files)
     missing = [n for n in names if n not in cache]
     where = f"CP-SAT from {', '.join(files)}" if cache else ""
     if missing:

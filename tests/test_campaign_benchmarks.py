@@ -207,3 +207,13 @@ def test_plan_tasks_take_a_grid_drawn_in_memory(tmp_path):
         cp.plan_tasks([("bad", np.full((3, 3), 0.5))], solvers, [0])
     with pytest.raises(InputError, match="bad: a map must be a non-empty 2-D array"):
         cp.plan_tasks([("bad", np.zeros(4))], solvers, [0])
+
+
+def test_later_cpsat_records_replace_earlier_ones(tmp_path):
+    from _common import merged_cpsat_optima
+
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    first.write_text(json.dumps({"runs": {"x": {"T": 9}, "y": {"T": 5}}}))
+    second.write_text(json.dumps({"runs": {"x": {"T": 8}}}))
+    got = merged_cpsat_optima([first, "", second, tmp_path / "missing.json"])
+    assert got == {"x": {"T": 8}, "y": {"T": 5}}
