@@ -248,10 +248,8 @@ class _SinkGoal:
         self.hfar: list[int] | None = None
         # Among equal (f, h), prefer cells other routed droplets already use: fewer used cells.
         self.fresh = fresh = bytearray([1]) * sp.ncell
-        for r in res.routes.values():
-            if len(r) > 1:
-                for x, y in r:
-                    fresh[x * sp.h + y] = 0
+        for x, y in res.used_cells():
+            fresh[x * sp.h + y] = 0
         self.base = 2 * sp.big
 
     def _static_h(self) -> list[int]:

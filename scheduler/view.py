@@ -166,18 +166,26 @@ class TimeExpandedView:
                 out.append(nxt)
         return out
 
-    def exempt(self, i: int, j: int, ci: Cell, cj: Cell) -> bool:
-        """True if droplets ``i`` and ``j`` at cells ``ci``, ``cj`` need not keep apart."""
+    def exempt_kind(self, i: int, j: int) -> str | None:
+        """Why droplets ``i`` and ``j`` may come close: ``"mate"`` (one 3-pin net: always),
+        ``"waste"`` (bound for one waste reservoir: inside its 3x3 box), or None."""
         di, dj = self.droplets[i], self.droplets[j]
         if di.net_index == dj.net_index:
-            return True
+            return "mate"
         if di.net.to_waste and dj.net.to_waste and di.sink == dj.sink:
-            sx, sy = di.sink
+            return "waste"
+        return None
+
+    def exempt(self, i: int, j: int, ci: Cell, cj: Cell) -> bool:
+        """True if droplets ``i`` and ``j`` at cells ``ci``, ``cj`` need not keep apart."""
+        kind = self.exempt_kind(i, j)
+        if kind == "waste":
+            sx, sy = self.droplets[i].sink
             return (
                 max(abs(ci[0] - sx), abs(ci[1] - sy)) <= 1
                 and max(abs(cj[0] - sx), abs(cj[1] - sy)) <= 1
             )
-        return False
+        return kind == "mate"
 
 
 def _near(a: Cell, b: Cell) -> bool:
@@ -344,14 +352,17 @@ class Reservations:
                 count += 1
         return count
 
+    def _unreserved(self, d: int) -> None:
+        if d in self.routes:
+            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+
     def _has_mates(self, d: int) -> bool:
         drop = self.view.droplets[d]
         return drop.net.is_three_pin or drop.net.to_waste
 
     def allowed(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` be at ``cell`` at cycle ``t`` given the routed droplets?"""
-        if d in self.routes:
-            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        self._unreserved(d)
         z = int(self.zone[min(t, self.cycles - 1), cell[0], cell[1]])
         if z == 0:
             return True
@@ -385,8 +396,7 @@ class Reservations:
 
     def allowed_column(self, d: int, cell: Cell) -> np.ndarray:
         """``ok[t]``: may droplet ``d`` be at ``cell`` at cycle ``t``? (every cycle held)"""
-        if d in self.routes:
-            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        self._unreserved(d)
         if not self._has_mates(d):
             return self.zone[:, cell[0], cell[1]] == 0
         return self._cached(d)[:, cell[0], cell[1]]
@@ -400,18 +410,21 @@ class Reservations:
         hit = self._masks.get(d)
         if hit is not None and hit[0] == self._version:
             return 0
-        me = self.view.droplets[d]
-        exempt = sum(
-            1 for j in self.routes
-            if j != d and (self.view.droplets[j].net_index == me.net_index
-                           or (me.net.to_waste and self.view.droplets[j].net.to_waste
-                               and me.sink == self.view.droplets[j].sink))
-        )
-        return self.zone.size * (1 + exempt)
+        return self.zone.size * (1 + len(self._partners(d)))
+
+    def _partners(self, d: int) -> list[tuple[int, str]]:
+        """The routed droplets droplet ``d`` is exempt from, each with its kind (see
+        :meth:`TimeExpandedView.exempt_kind`)."""
+        kinds = ((j, self.view.exempt_kind(d, j)) for j in self.routes if j != d)
+        return [(j, kind) for j, kind in kinds if kind is not None]
+
+    def used_cells(self) -> set[Cell]:
+        """The cells the routed droplets' routes visit (holds at a source left out): a route
+        through them adds no cell to the solution's used cells."""
+        return {c for r in self.routes.values() if len(r) > 1 for c in r}
 
     def _cached(self, d: int) -> np.ndarray:
-        if d in self.routes:
-            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        self._unreserved(d)
         hit = self._masks.get(d)
         if hit is not None and hit[0] == self._version:
             return hit[1]
@@ -428,17 +441,13 @@ class Reservations:
     def _exempt_cover(self, d: int, n: int) -> np.ndarray:
         """How many covering zones at each (t, x, y) are exempt for droplet ``d``."""
         view = self.view
-        me = view.droplets[d]
         out = np.zeros((n, view.width, view.height), dtype=np.int32)
-        for j in self.routes:
-            if j == d:
-                continue
-            other = view.droplets[j]
+        for j, kind in self._partners(d):
             route, park = self.routes[j], self.parked[j]
-            if other.net_index == me.net_index:
+            if kind == "mate":
                 out += self._cover(route, park, n)
-            elif me.net.to_waste and other.net.to_waste and me.sink == other.sink:
-                sx, sy = me.sink
+            else:
+                sx, sy = view.droplets[d].sink
                 pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
                 in_box = (np.abs(pos[:, 0] - sx) <= 1) & (np.abs(pos[:, 1] - sy) <= 1)
                 if not in_box.any():
@@ -455,8 +464,7 @@ class Reservations:
 
         For a droplet with no net-mate or waste-reservoir partner this reads one slice of the
         zone counts, without building the masks of every cycle."""
-        if d in self.routes:
-            raise ValueError(f"droplet {d} is reserved; release it before routing it again")
+        self._unreserved(d)
         if not self._has_mates(d):
             return self.zone[min(t, self.cycles - 1)] == 0
         return self.allowed_masks(d)[min(t, self.cycles - 1)].copy()

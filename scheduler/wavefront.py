@@ -83,26 +83,20 @@ def earliest_route(
 ) -> list[Cell] | None:
     """Droplet ``d``'s earliest route from ``(start, t0)`` to ``goal.cell`` by ``deadline``
     (the cells at cycles ``t0..arrival``), or None; ``stats`` gets the work."""
-    if not handles(view, d, goal):
-        raise ValueError("earliest_route handles a fixed sink outside any start blockage")
     w, h = view.width, view.height
-    spent = 0
+    spent = _check(view, res, d, goal, "earliest_route", t0, deadline)
+    if spent is None:
+        return None
     try:
-        if deadline < t0:
-            return None
-        passable = ~view.blocked
-        sx, sy = goal.cell
-        x0, y0 = start
-        spent += res.mask_cost(d) // _MASK_CELLS  # before _goal_column builds them
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
             return None
         last = len(col) - 1
         if start == goal.cell:
             return [start] if col[min(t0, last)] else None
-        # A droplet never passes over its sink: the sink is only ever the last cell.
-        through = passable.copy()
-        through[sx, sy] = False
+        sx, sy = goal.cell
+        x0, y0 = start
+        through = _through(view, goal.cell)
         grid = np.zeros((w + 2, h + 2), dtype=bool)
         inner = grid[1:-1, 1:-1]
         inner[x0, y0] = True
@@ -126,10 +120,32 @@ def earliest_route(
         if arrival is None:
             return None
         spent += _W_BACK * len(sweeps)
-        return _read_back(res, d, sweeps, goal.cell, t0)
+        return _read_back(res, sweeps, goal.cell)
     finally:
         if stats is not None:
             stats.sweep_units += spent
+
+
+def _check(
+    view: TimeExpandedView, res: Reservations, d: int, goal: Goal, name: str, t0: int,
+    deadline: int,
+) -> int | None:
+    """Refuse a goal the sweeps do not handle; None if the deadline is already past, else
+    the units of the masks the search will build (counted before :func:`_goal_column` builds
+    and caches them)."""
+    if not handles(view, d, goal):
+        raise ValueError(f"{name} handles a fixed sink outside any start blockage")
+    if deadline < t0:
+        return None
+    return res.mask_cost(d) // _MASK_CELLS
+
+
+def _through(view: TimeExpandedView, sink: Cell) -> np.ndarray:
+    """The cells a droplet may pass: off the blockages, and never over its own sink (the sink
+    is only ever a route's last cell)."""
+    through = ~view.blocked
+    through[sink] = False
+    return through
 
 
 def _goal_column(
@@ -147,15 +163,10 @@ def _goal_column(
     return col
 
 
-def _read_back(
-    res: Reservations, d: int, sweeps: list[np.ndarray], sink: Cell, t0: int
-) -> list[Cell]:
-    """The route through ``sweeps`` (cycles ``t0..``) that ends at ``sink`` one cycle after
-    the last sweep."""
-    used = set()
-    for j, r in res.routes.items():
-        if j != d and len(r) > 1:
-            used.update(r)
+def _read_back(res: Reservations, sweeps: list[np.ndarray], sink: Cell) -> list[Cell]:
+    """The route through ``sweeps`` (one per cycle from the start on) that ends at ``sink``
+    one cycle after the last sweep."""
+    used = res.used_cells()
     out = [sink]
     x, y = sink
     for k in range(len(sweeps) - 1, -1, -1):
@@ -194,30 +205,25 @@ def cheapest_route(
     count (parking in one: its cycles' worth up to the deadline, a zone that never ends 100
     times more): the cost :func:`scheduler.astar.astar` minimises with ``soft_zone``, found
     by one min-plus sweep per cycle. None if there is no route."""
-    if not handles(view, d, goal):
-        raise ValueError("cheapest_route handles a fixed sink outside any start blockage")
     w, h = view.width, view.height
-    spent = 0
+    spent = _check(view, res, d, goal, "cheapest_route", t0, deadline)
+    if spent is None:
+        return None
     try:
-        if deadline < t0:
-            return None
-        zlast = soft_zone.shape[0] - 1
-        passable = ~view.blocked
-        sx, sy = goal.cell
-        x0, y0 = start
-        spent += res.mask_cost(d) // _MASK_CELLS  # before _goal_column builds them
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
             return None
         last = len(col) - 1
+        zlast = soft_zone.shape[0] - 1
+        sx, sy = goal.cell
+        x0, y0 = start
         # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
         # never ends (A*'s accounting, so that both find routes of one cost).
         zs = soft_zone[np.minimum(np.arange(deadline + 1), zlast), sx, sy].astype(np.int64)
         forever = int(soft_zone[zlast, sx, sy]) * penalty * 100
         park = np.cumsum(zs[::-1])[::-1] * penalty + forever
         big = np.int32(1 << 30)
-        through = passable.copy()
-        through[sx, sy] = False
+        through = _through(view, goal.cell)
         cost = np.full((w + 2, h + 2), big, dtype=np.int32)
         inner = cost[1:-1, 1:-1]
         inner[x0, y0] = int(soft_zone[min(t0, zlast), x0, y0]) * penalty
@@ -253,21 +259,18 @@ def cheapest_route(
         if best_t is None:
             return None
         spent += _W_BACK * (best_t - t0)
-        return _cost_back(res, d, layers[: best_t - t0], goal.cell, soft_zone, penalty, t0)
+        return _cost_back(res, layers[: best_t - t0], goal.cell, soft_zone, penalty, t0)
     finally:
         if stats is not None:
             stats.sweep_units += spent
 
 
 def _cost_back(
-    res: Reservations, d: int, layers: list[np.ndarray], sink: Cell, soft_zone: np.ndarray,
+    res: Reservations, layers: list[np.ndarray], sink: Cell, soft_zone: np.ndarray,
     penalty: int, t0: int,
 ) -> list[Cell]:
     """The cheapest route through the cost ``layers`` (cycles ``t0..``), ending at ``sink``."""
-    used = set()
-    for j, r in res.routes.items():
-        if j != d and len(r) > 1:
-            used.update(r)
+    used = res.used_cells()
     zlast = soft_zone.shape[0] - 1
     out = [sink]
     x, y = sink
