@@ -63,6 +63,8 @@ from scheduler.prioritized import (
     routes_conflict,
     units_of,
 )
+from scheduler.squeeze import applies as squeeze_applies
+from scheduler.squeeze import squeeze
 from scheduler.view import Reservations, TimeExpandedView
 
 __all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "REPAIR_ROUTERS", "LNSSolver"]
@@ -138,6 +140,8 @@ class LNSSolver:
         polish_work: float = 1.0,
         reaction: float = 0.2,
         repair_router: str = "astar",
+        squeeze_rounds: int = 300,
+        squeeze_every: int = 40,
     ):
         if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be positive, not {time_limit}")
@@ -153,6 +157,8 @@ class LNSSolver:
             raise ValueError(f"exact_share must be in [0, 1), not {exact_share}")
         if not polish_work >= 0:
             raise ValueError(f"polish_work must be >= 0, not {polish_work}")
+        if squeeze_rounds < 0 or squeeze_every < 1:
+            raise ValueError("squeeze_rounds must be >= 0 and squeeze_every >= 1")
         if not 0 < reaction <= 1:
             raise ValueError(f"reaction must be in (0, 1], not {reaction}")
         if repair_router not in REPAIR_ROUTERS:
@@ -173,6 +179,8 @@ class LNSSolver:
         self.polish_work = polish_work
         self.reaction = reaction
         self.repair_router = repair_router
+        self.squeeze_rounds = squeeze_rounds
+        self.squeeze_every = squeeze_every
         self._repairer = scheduler
         if repair_router == "astar" and scheduler.router.name != "astar":
             params = scheduler.get_params()
@@ -187,7 +195,7 @@ class LNSSolver:
         """The constructor parameters (scikit-learn style)."""
         names = ("scheduler time_limit wall_cap seed initial_share max_size exact_size "
                  "exact_time exact_share exact_cells polish polish_work reaction "
-                 "repair_router").split()
+                 "repair_router squeeze_rounds squeeze_every").split()
         return {n: getattr(self, n) for n in names}
 
     # -- the whole subproblem ---------------------------------------------------------------
@@ -295,7 +303,23 @@ class LNSSolver:
         stale = 0
         polished = False
         seen = 0  # the reservation work charged so far (the first reserves included)
+        squeezable = self.squeeze_rounds > 0 and squeeze_applies(view)
+        since, tried = 0, None  # rounds since the last squeeze, the latest arrival it tried
         while len(units) > 1:
+            if (squeezable and key[0] == 0 and key[1] > bound
+                    and (key[1] != tried or since >= self.squeeze_every)):
+                # A new latest arrival, or enough rounds since the last try moved the routes.
+                since, tried = 0, key[1]
+                routes, key, out = self._squeeze(view, res, routes, key, deadline, bound,
+                                                 budget, rng)
+                used, seen = res.work - seen, res.work
+                try:
+                    budget.charge(used)
+                except OutOfBudget:
+                    break
+                if out:
+                    break
+            since += 1
             if key[1] <= bound and key[0] == 0:
                 if not polished and self.polish:
                     # At the bound only the cells can still improve: droplets, then close
@@ -359,6 +383,21 @@ class LNSSolver:
             except OutOfBudget:
                 break
         return routes
+
+    def _squeeze(self, view, res, routes, key, deadline, bound, budget, rng):
+        """Squeezes (:mod:`scheduler.squeeze`) to one cycle below the latest arrival, again
+        after each success: (routes, key, budget spent); ``res`` holds the routes returned."""
+        while key[1] > bound:
+            self.stats["squeeze"] = self.stats.get("squeeze", 0) + 1
+            try:
+                got = squeeze(view, res, routes, key[1] - 1, budget, rng, self.squeeze_rounds)
+            except OutOfBudget:
+                return routes, key, True
+            if got is None:
+                break
+            self.stats["squeezed"] = self.stats.get("squeezed", 0) + 1
+            routes, key = got, _objective(view, got, deadline, bound)
+        return routes, key, False
 
     def _repair(
         self,

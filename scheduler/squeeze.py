@@ -1,0 +1,186 @@
+"""The squeeze: a lower latest arrival by routing through collisions, then removing them.
+
+Hard reservations make a repair greedy: the first droplet re-inserted takes the best way
+and the next must go round it. The squeeze relaxes that, as MAPF-LNS2 does (Li et al.,
+AAAI 2022). Given a legal routing with latest arrival L, it asks for ``target`` (< L):
+
+1. every droplet that arrives after ``target`` is re-routed to arrive by it, through as few
+   cycles in other droplets' exclusion zones as it can (space-time A* with the other
+   droplets' :attr:`~scheduler.view.Reservations.zone` as a soft zone; the chip's
+   blockages stay hard): the routing now has *collisions* but meets the target;
+2. while collisions remain and its rounds last, a colliding droplet and up to three
+   droplets that pass within two cells of it at the same cycle are freed and re-routed the
+   same way, one after the other in a random order; the repair is kept when the total
+   collisions do not increase (plateaus are walked), else undone;
+3. no collision left: a legal routing whose latest arrival is at most ``target``.
+
+The collisions of droplet d are ``sum_t (zone[t, p_d(t)] - 1)``: how many other droplets'
+zones (the 3x3 boxes round their cells at t-1, t, t+1, parked after arrival) cover d's cell,
+summed over the cycles; zero for every droplet is exactly the static and dynamic rules.
+Droplets with a net-mate or a waste-reservoir partner are exempt from some zones, which
+this count does not know, so :func:`applies` leaves such subproblems to the other moves.
+
+>>> from dmfb.model import Net, Problem, Subproblem
+>>> from scheduler.budget import Budget
+>>> from scheduler.view import Reservations, TimeExpandedView
+>>> sub = Subproblem(1, (), (Net("a", ((0, 2),), (4, 2)), Net("b", ((2, 0),), (2, 4))))
+>>> view = TimeExpandedView(Problem("cross", 5, 5, (sub,), 20), sub)
+>>> slow = {0: [(0, 2)] * 6 + [(1, 2), (2, 2), (3, 2), (4, 2)],   # waits for b, arrives at 9
+...         1: [(2, 0), (2, 1), (2, 2), (2, 3), (2, 4)]}
+>>> res = Reservations(view)
+>>> for d, r in slow.items():
+...     res.reserve(d, r)
+>>> got = squeeze(view, res, slow, 8, Budget(1.0), np.random.default_rng(0))
+>>> max(len(r) - 1 for r in got.values()) <= 8
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dmfb.model import Cell
+from scheduler.astar import SearchStats, astar
+from scheduler.base import Goal
+from scheduler.budget import Budget, OutOfBudget
+from scheduler.prioritized import BOOKKEEPING
+from scheduler.view import Reservations, TimeExpandedView
+
+__all__ = ["PENALTY", "ROUND_WORK", "applies", "collisions", "squeeze"]
+
+Routes = dict[int, list[Cell]]
+
+PENALTY = 1000
+"""Cycles one cycle in another droplet's zone costs: more than any route's length, so a
+route through fewer collisions always wins and the length only breaks ties."""
+
+ROUND_WORK = 400
+"""Work units per squeeze round besides its routes and reservation updates: the positions
+and the collision count (0.3-0.5 ms a round on Suite I's 24 x 24 and 32 x 32 chips)."""
+
+RADIUS = 2
+"""Droplets within this many cells (Chebyshev) of a colliding one at one cycle are its
+neighbourhood."""
+
+
+def applies(view: TimeExpandedView) -> bool:
+    """True if no droplet has a net-mate or a waste-reservoir partner (see module doc)."""
+    nets = [drop.net for drop in view.droplets]
+    return not any(n.is_three_pin or n.to_waste for n in nets)
+
+
+def collisions(res: Reservations, pos: np.ndarray) -> np.ndarray:
+    """Per droplet, the cycles-weighted count of other droplets' zones over its cells
+    (``pos[d, t]`` its cell at cycle t, parked after arrival; ``res`` holds every route)."""
+    n = pos.shape[1]
+    t = np.minimum(np.arange(n), res.cycles - 1)
+    return (res.zone[t[None, :], pos[..., 0], pos[..., 1]] - 1).sum(axis=1)
+
+
+def _row(route: list[Cell], n: int) -> np.ndarray:
+    a = np.asarray(route, dtype=np.int64).reshape(-1, 2)
+    out = np.empty((n, 2), dtype=np.int64)
+    out[: len(a)] = a[:n]
+    out[len(a):] = a[-1]
+    return out
+
+
+def squeeze(
+    view: TimeExpandedView,
+    res: Reservations,
+    routes: Routes,
+    target: int,
+    budget: Budget,
+    rng: np.random.Generator,
+    rounds: int = 300,
+) -> Routes | None:
+    """A legal routing with latest arrival at most ``target``, or None (module doc).
+
+    ``res`` must hold ``routes`` (legal); it holds the answer afterwards, or ``routes`` again
+    when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
+    is charged as the scheduler charges its router's calls, each round :data:`ROUND_WORK`;
+    ``res``'s own update work is left to the caller (it counts it in ``res.work``).
+    """
+    n = view.horizon + 2
+    cur = dict(routes)
+    empty = Reservations(view)  # the hard rules: the chip's blockages only
+
+    def reroute(d: int) -> list[Cell] | None:
+        stats = SearchStats()
+        drop = view.droplets[d]
+        try:
+            return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
+                         soft_zone=res.zone, penalty=PENALTY, stats=stats)
+        finally:
+            budget.charge(BOOKKEEPING * stats.units())
+
+    def restore() -> None:
+        for d in cur:
+            if cur[d] is not routes[d]:
+                res.release(d)
+                res.reserve(d, routes[d])
+
+    try:
+        for d in [d for d, r in cur.items() if len(r) - 1 > target]:
+            res.release(d)
+            r = reroute(d)
+            if r is None:  # no way by the target even through the others
+                res.reserve(d, routes[d])
+                restore()
+                return None
+            res.reserve(d, r)
+            cur[d] = r
+        pos = np.stack([_row(cur[d], n) for d in range(len(view.droplets))])
+        coll = collisions(res, pos)
+        total = int(coll.sum())
+        for _ in range(rounds):
+            if total == 0:
+                return cur
+            budget.charge(ROUND_WORK)
+            bad = np.flatnonzero(coll > 0)
+            d = int(bad[int(rng.integers(len(bad)))])
+            close = (np.abs(pos - pos[d][None]).max(axis=2) <= RADIUS).any(axis=1)
+            near = [int(j) for j in np.flatnonzero(close) if j != d]
+            rng.shuffle(near)
+            free = [d] + near[: int(rng.integers(1, 4))]
+            rng.shuffle(free)
+            old = {j: cur[j] for j in free}
+            for j in free:
+                res.release(j)
+            new: Routes = {}
+            for j in free:
+                r = reroute(j)
+                if r is None:
+                    break
+                res.reserve(j, r)
+                new[j] = r
+            if len(new) == len(free):
+                trial = pos.copy()
+                for j, r in new.items():
+                    trial[j] = _row(r, n)
+                got = collisions(res, trial)
+                if int(got.sum()) <= total:
+                    cur.update(new)
+                    pos, coll, total = trial, got, int(got.sum())
+                    continue
+            for j in new:
+                res.release(j)
+            for j in free:
+                res.reserve(j, old[j])
+        if total == 0:
+            return cur
+    except OutOfBudget:
+        _settle(res, cur)
+        restore()
+        raise
+    restore()
+    return None
+
+
+def _settle(res: Reservations, cur: Routes) -> None:
+    """After an interrupted round: every droplet of ``cur`` reserved on its ``cur`` route."""
+    for d, r in cur.items():
+        if d in res.routes and res.routes[d] != r:
+            res.release(d)
+        if d not in res.routes:
+            res.reserve(d, r)
