@@ -51,8 +51,18 @@ def _reach(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
     return seen
 
 
-def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
-    """A Suite-I-like chip: ``n`` nets on ``n`` x ``n``, sources on the boundary (module doc)."""
+def dense_chip(
+    n: int, seed: int = 0, blocked: float = 0.2, far: float = 0.0, chain: float = 0.0,
+    block: int | None = None,
+) -> Problem:
+    """A Suite-I-like chip: ``n`` nets on ``n`` x ``n``, sources on the boundary (module doc).
+
+    ``far``: each sink at least ``far * n`` moves (Manhattan) from its own source where a
+    free cell that far is left; ``chain``: that share of the sinks within two cells of
+    another net's source (a droplet must leave before the other may arrive). Both 0 keep
+    the original draw; :func:`hard_chip` sets them as Suite I's 24 x 24 and 32 x 32 files
+    are (mean source-sink distance 0.85-1.02 n, 22-46 % of the sinks by another source);
+    ``block``: the largest blockage side (None: ``n // 6``, at least 3)."""
     rng = np.random.default_rng(seed)
     ring = ([(x, 0) for x in range(0, n, 2)] + [(x, n - 1) for x in range(0, n, 2)]
             + [(0, y) for y in range(2, n - 2, 2)] + [(n - 1, y) for y in range(2, n - 2, 2)])
@@ -63,7 +73,8 @@ def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
     tries = 0
     while grid.mean() < blocked and tries < 20 * n:
         tries += 1
-        w, h = int(rng.integers(2, max(3, n // 6))), int(rng.integers(2, max(3, n // 6)))
+        top = max(3, n // 6) if block is None else block
+        w, h = int(rng.integers(2, top)), int(rng.integers(2, top))
         x, y = int(rng.integers(2, n - 2 - w)), int(rng.integers(2, n - 2 - h))
         # Keep a free lane around every blockage so the chip stays one region.
         if grid[max(0, x - 1): x + w + 1, max(0, y - 1): y + h + 1].any():
@@ -75,16 +86,44 @@ def dense_chip(n: int, seed: int = 0, blocked: float = 0.2) -> Problem:
     reach = _reach(free, sources[0])
     sinks: list[tuple[int, int]] = []
     cand = [(int(x), int(y)) for x, y in np.argwhere(free & reach)]
-    for k in rng.permutation(len(cand)):
-        c = cand[k]
-        if all(max(abs(c[0] - p[0]), abs(c[1] - p[1])) >= 2 for p in pins):
+    if not far and not chain:
+        for k in rng.permutation(len(cand)):
+            c = cand[k]
+            if all(max(abs(c[0] - p[0]), abs(c[1] - p[1])) >= 2 for p in pins):
+                sinks.append(c)
+                pins.append(c)
+            if len(sinks) == n:
+                break
+    else:
+        for i, src in enumerate(sources):
+            ok = [c for c in cand
+                  if all(max(abs(c[0] - p[0]), abs(c[1] - p[1])) >= 2 for p in pins)]
+            if not ok:
+                break
+            if rng.random() < chain:
+                # Next to another net's source (2 cells, Chebyshev).
+                by = [c for c in ok if any(max(abs(c[0] - o[0]), abs(c[1] - o[1])) == 2
+                                           for j, o in enumerate(sources) if j != i)]
+                ok = by or ok
+            dist = np.array([abs(c[0] - src[0]) + abs(c[1] - src[1]) for c in ok])
+            long = [c for c, m in zip(ok, dist, strict=True) if m >= far * n]
+            pool = long or [ok[int(np.argmax(dist))]]
+            c = pool[int(rng.integers(len(pool)))]
             sinks.append(c)
             pins.append(c)
-        if len(sinks) == n:
-            break
     pairs = zip(sources, sinks, strict=False)
     nets = tuple(Net(f"n{i}", (s,), t) for i, (s, t) in enumerate(pairs))
     return Problem(f"dense_{n}_s{seed}", n, n, (Subproblem(1, tuple(blocks), nets),), 20 * n)
+
+
+def hard_chip(n: int, seed: int = 0) -> Problem:
+    """A chip as hard as Suite I's dense files: 30 % blocked by modules of up to n / 3 a
+    side with one-cell lanes between them, sinks far (at least 0.7 n
+    moves) from their sources, 15 % of them placed by another net's source (more come by
+    chance; see :func:`dense_chip`)."""
+    chip = dense_chip(n, seed, blocked=0.3, far=0.7, chain=0.15, block=max(4, n // 3))
+    return Problem(f"hard_{n}_s{seed}", chip.width, chip.height, chip.subproblems,
+                   chip.timing_constraint)
 
 
 def _child(n: int, seed: int, router: str, params: dict) -> None:

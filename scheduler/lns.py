@@ -140,8 +140,8 @@ class LNSSolver:
         polish_work: float = 1.0,
         reaction: float = 0.2,
         repair_router: str = "astar",
-        squeeze_rounds: int = 300,
-        squeeze_every: int = 40,
+        squeeze_rounds: int = 150,
+        squeeze_every: int = 100,
     ):
         if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be positive, not {time_limit}")

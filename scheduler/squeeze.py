@@ -58,6 +58,9 @@ ROUND_WORK = 400
 """Work units per squeeze round besides its routes and reservation updates: the positions
 and the collision count (0.3-0.5 ms a round on Suite I's 24 x 24 and 32 x 32 chips)."""
 
+SIZE = 3
+"""The most droplets freed with a colliding one in a round (1 to this many, at random)."""
+
 RADIUS = 2
 """Droplets within this many cells (Chebyshev) of a colliding one at one cycle are its
 neighbourhood."""
@@ -142,7 +145,7 @@ def squeeze(
             close = (np.abs(pos - pos[d][None]).max(axis=2) <= RADIUS).any(axis=1)
             near = [int(j) for j in np.flatnonzero(close) if j != d]
             rng.shuffle(near)
-            free = [d] + near[: int(rng.integers(1, 4))]
+            free = [d] + near[: int(rng.integers(1, SIZE + 1))]
             rng.shuffle(free)
             old = {j: cur[j] for j in free}
             for j in free:
