@@ -30,6 +30,11 @@ x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT onc
 the first solution: that is the exact repair of the largest neighbourhood, and it proves the
 optimum of every 12 x 12 and five of the six 16 x 16 Suite I chips within the default budget.
 
+Squeeze: a move beside the neighbourhoods (:mod:`scheduler.squeeze`, after MAPF-LNS2):
+re-route the droplets that arrive last to arrive a cycle earlier *through* the others'
+zones, then repair the collisions by freeing and re-routing a colliding droplet and those
+near it until none is left (a legal routing, one cycle faster) or its rounds run out.
+
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
 first. Every answer carries the lower bound and the search stops as soon as the latest
@@ -84,6 +89,13 @@ ROUND_WORK = 300
 """Work units charged per LNS round besides its repairs and reservation updates: choosing the
 neighbourhood and comparing objectives (0.3-0.4 ms a round on suite2/benchmark_6)."""
 
+SQUEEZE_STALE = 5
+"""LNS rounds without a gain before a new latest arrival is squeezed: while the rounds
+still gain (on a 48 x 48 chip far above its bound they gain cheaply) they go on."""
+
+SQUEEZE_SHARE = 0.5
+"""The most of the budget left that one call's squeezes may take."""
+
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
 
@@ -120,7 +132,13 @@ class LNSSolver:
       whatever the scheduler's router, or ``"same"``, the scheduler's own (the IACA colony
       for ``iaca``). On the twelve 24 x 24 and 32 x 32 Suite I chips the IACA solver's summed
       latest arrival over seeds 0-2 was 564 / 560 / 559 with A* repairs against 597 / 588 /
-      571 with the colony's (the optimum: 509).
+      571 with the colony's (the optimum: 509);
+    * ``squeeze_rounds``: the rounds of one squeeze (:mod:`scheduler.squeeze`: the routing
+      one cycle below the latest arrival, through collisions that are then repaired; 0:
+      never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
+      again every ``squeeze_every`` rounds; one call's squeezes take at most
+      :data:`SQUEEZE_SHARE` of the budget left. Subproblems with 3-pin nets or waste
+      partners are not squeezed.
     """
 
     def __init__(
@@ -307,7 +325,8 @@ class LNSSolver:
         since, tried = 0, None  # rounds since the last squeeze, the latest arrival it tried
         while len(units) > 1:
             if (squeezable and key[0] == 0 and key[1] > bound
-                    and (key[1] != tried or since >= self.squeeze_every)):
+                    and (key[1] != tried and stale >= SQUEEZE_STALE
+                         or since >= self.squeeze_every)):
                 # A new latest arrival, or enough rounds since the last try moved the routes.
                 since, tried = 0, key[1]
                 routes, key, out = self._squeeze(view, res, routes, key, deadline, bound,
@@ -387,12 +406,14 @@ class LNSSolver:
     def _squeeze(self, view, res, routes, key, deadline, bound, budget, rng):
         """Squeezes (:mod:`scheduler.squeeze`) to one cycle below the latest arrival, again
         after each success: (routes, key, budget spent); ``res`` holds the routes returned."""
+        # At most a share of what is left, so that the rounds between get their turn too.
+        mine = budget.share(SQUEEZE_SHARE)
         while key[1] > bound:
             self.stats["squeeze"] = self.stats.get("squeeze", 0) + 1
             try:
-                got = squeeze(view, res, routes, key[1] - 1, budget, rng, self.squeeze_rounds)
+                got = squeeze(view, res, routes, key[1] - 1, mine, rng, self.squeeze_rounds)
             except OutOfBudget:
-                return routes, key, True
+                return routes, key, budget.exhausted
             if got is None:
                 break
             self.stats["squeezed"] = self.stats.get("squeezed", 0) + 1

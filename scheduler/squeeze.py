@@ -8,7 +8,8 @@ AAAI 2022). Given a legal routing with latest arrival L, it asks for ``target`` 
    cycles in other droplets' exclusion zones as it can (space-time A* with the other
    droplets' :attr:`~scheduler.view.Reservations.zone` as a soft zone; the chip's
    blockages stay hard): the routing now has *collisions* but meets the target;
-2. while collisions remain and its rounds last, a colliding droplet and up to three
+2. while collisions remain and its rounds last (and the count fell within the last
+   ``patience`` rounds), a colliding droplet and up to three
    droplets that pass within two cells of it at the same cycle are freed and re-routed the
    same way, one after the other in a random order; the repair is kept when the total
    collisions do not increase (plateaus are walked), else undone;
@@ -95,9 +96,11 @@ def squeeze(
     target: int,
     budget: Budget,
     rng: np.random.Generator,
-    rounds: int = 300,
+    rounds: int = 150,
+    patience: int = 60,
 ) -> Routes | None:
-    """A legal routing with latest arrival at most ``target``, or None (module doc).
+    """A legal routing with latest arrival at most ``target``, or None (module doc): at
+    most ``rounds`` rounds, and none after ``patience`` rounds without fewer collisions.
 
     ``res`` must hold ``routes`` (legal); it holds the answer afterwards, or ``routes`` again
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
@@ -136,9 +139,15 @@ def squeeze(
         pos = np.stack([_row(cur[d], n) for d in range(len(view.droplets))])
         coll = collisions(res, pos)
         total = int(coll.sum())
+        best, calm = total, 0
         for _ in range(rounds):
             if total == 0:
                 return cur
+            if total < best:
+                best, calm = total, 0
+            calm += 1
+            if calm > patience:
+                break  # no fewer collisions for a while: give up early
             budget.charge(ROUND_WORK)
             bad = np.flatnonzero(coll > 0)
             d = int(bad[int(rng.integers(len(bad)))])
