@@ -107,7 +107,9 @@ class LNSSolver:
 
     * ``time_limit``: the work budget per subproblem in reference seconds (None: the
       scheduler's ``time_limit``); the first solution may take all of it, but the scheduler's
-      post-pass stops at ``initial_share`` of it;
+      post-pass stops at ``initial_share`` of it (0.45: with the squeeze, the rest does more
+      than the post-pass; 0.6 before it: Suite I's twelve 24/32 files 540 -> 528 with IACA,
+      539 -> 532 with A*, and no worse on 24 fresh ``hard_chip`` s);
     * ``wall_cap``: a wall-clock safety net in seconds (None: off), reported when it fires;
     * ``seed``: for the neighbourhood choices and the re-insertion orders;
     * ``max_size``: the most nets freed at once (the size adapts between 2 and this);
@@ -148,7 +150,7 @@ class LNSSolver:
         time_limit: float | None = None,
         wall_cap: float | None = None,
         seed: int = 0,
-        initial_share: float = 0.6,
+        initial_share: float = 0.45,
         max_size: int = 8,
         exact_size: int = 0,
         exact_time: float = 0.5,
