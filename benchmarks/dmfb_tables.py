@@ -523,14 +523,16 @@ def main(argv: list[str] | None = None) -> int:
             x.pop("pinset", None)
     header = f"seed {args.seed}, {where}, {machine()}; routed on: {engine}"
     print("\n" + table)
+    # Read the earlier run before writing: --compare may name the file --out replaces.
+    earlier = json.loads(Path(args.compare).read_text())["raw"] if args.compare else None
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out.with_suffix(".md"), f"{header}\n\n{table}\n")
     atomic_write_text(
         out.with_suffix(".json"), json.dumps({"header": header, "raw": raw}, indent=1)
     )
-    if args.compare:
-        return compare(raw, json.loads(Path(args.compare).read_text())["raw"], args.compare)
+    if earlier is not None:
+        return compare(raw, earlier, args.compare)
     return 0
 
 

@@ -62,7 +62,8 @@ def dense_chip(
     another net's source (a droplet must leave before the other may arrive). Both 0 keep
     the original draw; :func:`hard_chip` sets them as Suite I's 24 x 24 and 32 x 32 files
     are (mean source-sink distance 0.85-1.02 n, 22-46 % of the sinks by another source);
-    ``block``: the largest blockage side (None: ``n // 6``, at least 3)."""
+    ``block``: blockage sides are drawn from 2 to ``block - 1`` (None: ``n // 6``, at
+    least 3)."""
     rng = np.random.default_rng(seed)
     ring = ([(x, 0) for x in range(0, n, 2)] + [(x, n - 1) for x in range(0, n, 2)]
             + [(0, y) for y in range(2, n - 2, 2)] + [(n - 1, y) for y in range(2, n - 2, 2)])
@@ -117,8 +118,8 @@ def dense_chip(
 
 
 def hard_chip(n: int, seed: int = 0) -> Problem:
-    """A chip as hard as Suite I's dense files: 30 % blocked by modules of up to n / 3 a
-    side with one-cell lanes between them, sinks far (at least 0.7 n
+    """A chip as hard as Suite I's dense files: 30 % blocked by modules of 2 to n / 3 - 1
+    a side with one-cell lanes between them, sinks far (at least 0.7 n
     moves) from their sources, 15 % of them placed by another net's source (more come by
     chance; see :func:`dense_chip`)."""
     chip = dense_chip(n, seed, blocked=0.3, far=0.7, chain=0.15, block=max(4, n // 3))

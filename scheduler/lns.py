@@ -94,7 +94,8 @@ SQUEEZE_STALE = 5
 still gain (on a 48 x 48 chip far above its bound they gain cheaply) they go on."""
 
 SQUEEZE_SHARE = 0.5
-"""The most of the budget left that one call's squeezes may take."""
+"""The most of the budget left that one call's squeezes may take (their reservation
+updates, charged after the call, come on top)."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -139,8 +140,8 @@ class LNSSolver:
       one cycle below the latest arrival, through collisions that are then repaired; 0:
       never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
       again every ``squeeze_every`` rounds; one call's squeezes take at most
-      :data:`SQUEEZE_SHARE` of the budget left. Subproblems with 3-pin nets or waste
-      partners are not squeezed.
+      :data:`SQUEEZE_SHARE` of the budget left. Subproblems with a 3-pin net or a net bound
+      for a waste reservoir are not squeezed.
     """
 
     def __init__(
@@ -178,7 +179,8 @@ class LNSSolver:
         if not polish_work >= 0:
             raise ValueError(f"polish_work must be >= 0, not {polish_work}")
         if squeeze_rounds < 0 or squeeze_every < 1:
-            raise ValueError("squeeze_rounds must be >= 0 and squeeze_every >= 1")
+            raise ValueError("squeeze_rounds must be >= 0 and squeeze_every >= 1, not "
+                             f"{squeeze_rounds} and {squeeze_every}")
         if not 0 < reaction <= 1:
             raise ValueError(f"reaction must be in (0, 1], not {reaction}")
         if repair_router not in REPAIR_ROUTERS:
@@ -330,9 +332,18 @@ class LNSSolver:
                     and (key[1] != tried and stale >= SQUEEZE_STALE
                          or since >= self.squeeze_every)):
                 # A new latest arrival, or enough rounds since the last try moved the routes.
-                since, tried = 0, key[1]
+                since, before = 0, key[1]
                 routes, key, out = self._squeeze(view, res, routes, key, deadline, bound,
                                                  budget, rng)
+                # A call that gained is followed by another as soon as the rounds stall, with
+                # a new share of what is left; one that did not, only after squeeze_every
+                # rounds or at a new latest arrival. (Resetting ``stale`` after a gain made
+                # the next try wait: Suite I's twelve 24/32 files 528 -> 538 with IACA.)
+                tried = None if key[1] < before else key[1]
+                if key[1] < before:
+                    self.stats["improved"] = self.stats.get("improved", 0) + 1
+                    if key[1] <= bound:
+                        stale = 0  # the rounds after the cell polish still run at the bound
                 used, seen = res.work - seen, res.work
                 try:
                     budget.charge(used)
@@ -407,7 +418,8 @@ class LNSSolver:
 
     def _squeeze(self, view, res, routes, key, deadline, bound, budget, rng):
         """Squeezes (:mod:`scheduler.squeeze`) to one cycle below the latest arrival, again
-        after each success: (routes, key, budget spent); ``res`` holds the routes returned."""
+        after each success: (routes, key, whether the whole budget is spent); ``res`` holds
+        the routes returned."""
         # At most a share of what is left, so that the rounds between get their turn too.
         mine = budget.share(SQUEEZE_SHARE)
         while key[1] > bound:

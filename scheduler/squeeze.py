@@ -18,8 +18,9 @@ AAAI 2022). Given a legal routing with latest arrival L, it asks for ``target`` 
 The collisions of droplet d are ``sum_t (zone[t, p_d(t)] - 1)``: how many other droplets'
 zones (the 3x3 boxes round their cells at t-1, t, t+1, parked after arrival) cover d's cell,
 summed over the cycles; zero for every droplet is exactly the static and dynamic rules.
-Droplets with a net-mate or a waste-reservoir partner are exempt from some zones, which
-this count does not know, so :func:`applies` leaves such subproblems to the other moves.
+Droplets of a 3-pin net, or bound for a waste reservoir, are exempt from some zones, which
+this count does not know, so :func:`applies` leaves subproblems with such a net to the
+other moves.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.budget import Budget
@@ -52,8 +53,9 @@ __all__ = ["PENALTY", "ROUND_WORK", "applies", "collisions", "squeeze"]
 Routes = dict[int, list[Cell]]
 
 PENALTY = 1000
-"""Cycles one cycle in another droplet's zone costs: more than any route's length, so a
-route through fewer collisions always wins and the length only breaks ties."""
+"""Cycles one cycle in another droplet's zone costs: more than any route the LNS squeezes
+(its deadline is the timing constraint or 4 x (width + height), under 1000 up to 124 x 124),
+so a route through fewer collisions wins there and the length only breaks ties."""
 
 ROUND_WORK = 400
 """Work units per squeeze round besides its routes and reservation updates: the positions
@@ -68,7 +70,7 @@ neighbourhood."""
 
 
 def applies(view: TimeExpandedView) -> bool:
-    """True if no droplet has a net-mate or a waste-reservoir partner (see module doc)."""
+    """True if no net has two sources or a waste-reservoir sink (see module doc)."""
     nets = [drop.net for drop in view.droplets]
     return not any(n.is_three_pin or n.to_waste for n in nets)
 
@@ -102,7 +104,8 @@ def squeeze(
     """A legal routing with latest arrival at most ``target``, or None (module doc): at
     most ``rounds`` rounds, and none after ``patience`` rounds without fewer collisions.
 
-    ``res`` must hold ``routes`` (legal); it holds the answer afterwards, or ``routes`` again
+    ``res`` must hold ``routes`` (legal, every arrival and ``target`` at most the view's
+    horizon, as in the LNS); it holds the answer afterwards, or ``routes`` again
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
     is charged as the scheduler charges its router's calls, each round :data:`ROUND_WORK`;
     ``res``'s own update work is left to the caller (it counts it in ``res.work``).

@@ -231,10 +231,8 @@ def cheapest_route(
             return [start] if col[min(t0, last)] else None
         layers = [inner.copy()]
         best, best_t = big, None
-        # Every cycle's step costs at once (a zone of one slice, the cell polish's, has one).
-        top = min(deadline, zlast)
-        cycles = np.minimum(np.arange(deadline + 1), top)
-        steps = 1 + soft_zone[: top + 1].astype(np.int32) * penalty
+        # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
+        fixed = 1 + soft_zone[0].astype(np.int32) * penalty if zlast == 0 else None
         # Without reservations (the squeeze's) every cell is open but for the blockages.
         free = not res.routes
         low = np.empty((w, h), dtype=np.int32)
@@ -246,7 +244,8 @@ def cheapest_route(
             np.minimum(low, cost[1:-1, :-2], out=low)
             np.minimum(low, cost[1:-1, 2:], out=low)
             spent += _W_DP + w * h // _CELLS_DP
-            step = steps[cycles[t]]
+            step = fixed if fixed is not None else (
+                1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty)
             if low[sx, sy] < big and col[min(t, last)]:
                 total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from dmfb.model import DropletRoute, Net, Problem, Rect, Subproblem
+from dmfb.model import WASTE, DropletRoute, Net, Problem, Rect, Subproblem
 from dmfb.validate import validate_subproblem
 from scheduler.astar import AStarRouter, astar
 from scheduler.base import Goal
@@ -15,6 +18,9 @@ from scheduler.lns import LNSSolver
 from scheduler.prioritized import PrioritizedScheduler, routes_conflict
 from scheduler.squeeze import _row, applies, collisions, squeeze
 from scheduler.view import Reservations, TimeExpandedView
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from scale import hard_chip  # noqa: E402
 
 
 def _chip(seed: int, n: int = 9, nets: int = 5):
@@ -132,6 +138,26 @@ def test_squeeze_out_of_budget_leaves_the_routes_reserved():
     pytest.fail("no case ran out of its budget")
 
 
+@pytest.mark.parametrize("seed", [10, 12])
+def test_squeeze_out_of_budget_at_any_point_leaves_the_routes_reserved(seed):
+    """Run out at many points of a squeeze (its first re-routes and its repair rounds)."""
+    problem, sub = _chip(seed)
+    view = TimeExpandedView(problem, sub)
+    routes = _first(problem, sub)
+    latest = max(len(r) - 1 for r in routes.values())
+    for target in (latest - 1, latest - 2, latest - 3):
+        full = Budget(50.0)
+        squeeze(view, _reserved(view, routes), routes, target, full, np.random.default_rng(seed))
+        for k in range(1, 21):
+            res = _reserved(view, routes)
+            before = res.zone.copy()
+            with pytest.raises(OutOfBudget):
+                squeeze(view, res, routes, target, Budget(full.spent * k // 21 / 1e6),
+                        np.random.default_rng(seed))
+            assert res.routes == routes
+            assert np.array_equal(res.zone, before)
+
+
 @pytest.mark.parametrize("seed", range(30))
 def test_collisions_are_zero_exactly_when_no_pair_breaks_a_rule(seed):
     problem, sub = _chip(seed)
@@ -161,18 +187,30 @@ def test_applies_only_without_mates_or_waste_partners():
     assert applies(TimeExpandedView(problem, sub))
     three = Subproblem(1, (), (Net("m", ((0, 0), (0, 6)), (6, 3)), Net("b", ((6, 0),), (3, 6))))
     assert not applies(TimeExpandedView(Problem("m", 7, 7, (three,), 40), three))
+    waste = Subproblem(1, (), (Net("w", ((0, 0),), (6, 3), sink_name=WASTE),
+                               Net("b", ((6, 0),), (3, 6))))
+    assert not applies(TimeExpandedView(Problem("w", 7, 7, (waste,), 40), waste))
 
 
-def test_lns_with_and_without_the_squeeze_is_valid_and_checks_its_parameters():
-    for seed in range(6):
-        problem, sub = _chip(seed, n=10, nets=6)
+def test_lns_squeezes_validly_and_deterministically_and_checks_its_parameters():
+    squeezed = 0
+    for seed in range(1, 4):
+        problem = hard_chip(12, seed)
+        sub = problem.subproblems[0]
         for rounds in (0, 150):
-            solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=0.5,
-                               squeeze_rounds=rounds, seed=seed)
-            sol = solver.solve(problem, sub)
-            if sol.routed:
-                assert validate_subproblem(problem, sub, sol.droplets) == []
-                assert sol.latest_arrival >= (sol.bound or 0)
+            # No whole-chip CP-SAT stage, so the LNS itself must bring the arrival down.
+            runs = [LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=0.5,
+                              exact_share=0, squeeze_rounds=rounds, seed=seed)
+                    for _ in range(2)]
+            sols = [s.solve(problem, sub) for s in runs]
+            assert all(s.routed for s in sols)
+            assert [r.route for r in sols[0].droplets] == [r.route for r in sols[1].droplets]
+            assert validate_subproblem(problem, sub, sols[0].droplets) == []
+            assert sols[0].latest_arrival >= sols[0].bound
+            squeezed += runs[0].stats.get("squeeze", 0)
+            if rounds == 0:
+                assert "squeeze" not in runs[0].stats
+    assert squeezed > 0
     with pytest.raises(ValueError, match="squeeze_rounds"):
         LNSSolver(PrioritizedScheduler(AStarRouter()), squeeze_rounds=-1)
     with pytest.raises(ValueError, match="squeeze_every"):
