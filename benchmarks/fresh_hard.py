@@ -8,6 +8,7 @@ counts. Prints and writes the mean, spread and worst gap to the optimum per solv
 
     python benchmarks/fresh_hard.py                          # n 24, seeds 9001-9012
     python benchmarks/fresh_hard.py --n 24 --seeds 9101-9112 --out /tmp/fresh
+    python benchmarks/fresh_hard.py --from-json benchmarks/results/fresh_hard.json
 
 Writes ``benchmarks/results/fresh_hard.{md,json}`` (the figures, seeds and machine). The
 seeds used to choose the LNS defaults were 101-130; pick others for a claim.
@@ -91,22 +92,39 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cpsat-limit", type=float, default=120.0,
                     help="CP-SAT's deterministic seconds per chip")
     ap.add_argument("--out", default=str(HERE / "results" / "fresh_hard"))
+    ap.add_argument("--from-json", help="only re-summarise the rows of a fresh_hard.json")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         n, seed, what, limit = args.child
         _child(int(n), int(seed), what, float(limit))
         return 0
-    seeds = _seeds(args.seeds)
-    head = f"hard_chip({args.n}, seed) for seeds {args.seeds}, default budgets; {machine()}"
-    print(f"# {head}", flush=True)
-    rows = []
-    for seed in seeds:
-        row = {"seed": seed, "cpsat": _run(args.n, seed, "cpsat", args.cpsat_limit)}
-        for name in SOLVERS:
-            row[name] = _run(args.n, seed, name, 0)
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+    if args.from_json:
+        record = json.loads(Path(args.from_json).read_text())
+        head, rows = record["header"], record["rows"]
+    else:
+        head = f"hard_chip({args.n}, seed) for seeds {args.seeds}, default budgets; {machine()}"
+        print(f"# {head}", flush=True)
+        rows = []
+        for seed in _seeds(args.seeds):
+            row = {"seed": seed, "cpsat": _run(args.n, seed, "cpsat", args.cpsat_limit)}
+            for name in SOLVERS:
+                row[name] = _run(args.n, seed, name, 0)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    table, foot = _report(rows)
+    print(f"\n{head}\n\n{table}\n\n{foot}")
+    from dmfb.io import atomic_write_text
+
+    out = Path(args.out)
+    atomic_write_text(out.with_suffix(".md"), f"{head}\n\n{table}\n\n{foot}\n")
+    atomic_write_text(out.with_suffix(".json"),
+                      json.dumps({"header": head, "rows": rows}, indent=1))
+    return 0
+
+
+def _report(rows: list[dict]) -> tuple[str, str]:
+    """The table per solver and the CP-SAT footer of ``rows``."""
     lines = ["| solver | routed + valid | at the optimum | within 5 % | mean gap | gap spread "
              "(min-max) | worst | max CPU s |", "|---|---|---|---|---|---|---|---|"]
     proven = [r for r in rows if r["cpsat"].get("status") == "optimal"]
@@ -124,20 +142,14 @@ def main(argv: list[str] | None = None) -> int:
         else:
             lines.append(f"| {name} | 0/{len(proven)} | - | - | - | - | - | {cpu:.2f} |")
     opt = sum(r["cpsat"]["T"] for r in proven)
-    lb = sum(r["cpsat"]["T"] == r["cpsat"]["bound"] for r in proven)
+    # The scheduler's lower bound (the prioritised-only row reports it unraised).
+    base = "iaca, prioritised only"
+    at_lb = sum(r["cpsat"]["T"] == r[base].get("bound") for r in proven)
     cp_wall = max((r["cpsat"].get("wall_s", 0) for r in rows), default=0)
     cp_rss = max((r["cpsat"].get("peak_rss_mb", 0) for r in rows), default=0)
-    foot = (f"CP-SAT proved {len(proven)} of {len(rows)} optima (summed {opt}; {lb} equal to "
-            f"the proven bound), slowest {cp_wall} s wall, peak RSS {cp_rss} MB.")
-    table = "\n".join(lines)
-    print(f"\n{head} (finished: {machine()})\n\n{table}\n\n{foot}")
-    from dmfb.io import atomic_write_text
-
-    out = Path(args.out)
-    atomic_write_text(out.with_suffix(".md"), f"{head}\n\n{table}\n\n{foot}\n")
-    atomic_write_text(out.with_suffix(".json"),
-                      json.dumps({"header": head, "rows": rows}, indent=1))
-    return 0
+    foot = (f"CP-SAT proved {len(proven)} of {len(rows)} optima (summed {opt}; {at_lb} equal to "
+            f"the scheduler's lower bound), slowest {cp_wall} s wall, peak RSS {cp_rss} MB.")
+    return "\n".join(lines), foot
 
 
 if __name__ == "__main__":

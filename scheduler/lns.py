@@ -135,7 +135,7 @@ class LNSSolver:
       whatever the scheduler's router, or ``"same"``, the scheduler's own (the IACA colony
       for ``iaca``). On the twelve 24 x 24 and 32 x 32 Suite I chips the IACA solver's summed
       latest arrival over seeds 0-2 was 564 / 560 / 559 with A* repairs against 597 / 588 /
-      571 with the colony's (the optimum: 509);
+      571 with the colony's (the optimum: 509; before the squeeze);
     * ``squeeze_rounds``: the rounds of one squeeze (:mod:`scheduler.squeeze`: the routing
       one cycle below the latest arrival, through collisions that are then repaired; 0:
       never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
