@@ -70,7 +70,7 @@ from scheduler.prioritized import (
 )
 from scheduler.squeeze import applies as squeeze_applies
 from scheduler.squeeze import squeeze
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import Reservations, TimeExpandedView, positions
 
 __all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "REPAIR_ROUTERS", "LNSSolver"]
 
@@ -537,7 +537,7 @@ class LNSSolver:
                 gains = [attempt([d]) for d in order]  # every droplet tried, gain or not
                 if not any(gains):
                     break
-            pos = _positions(routes, key[1] + 1)
+            pos = positions(routes, key[1] + 1)
             misses = 0
             while len(singles) > 1 and misses < self.polish * len(singles):
                 budget.check()
@@ -549,7 +549,7 @@ class LNSSolver:
                 self.stats["polish"] = self.stats.get("polish", 0) + 1
                 if attempt(list(rng.permutation([d, e]))):
                     misses = 0
-                    pos = _positions(routes, key[1] + 1)
+                    pos = positions(routes, key[1] + 1)
                 else:
                     misses += 1
         except OutOfBudget:
@@ -656,7 +656,7 @@ class LNSSolver:
             if unit_of[anchor] not in picked:
                 picked[-1:] = [unit_of[anchor]]
             return picked
-        pos = _positions(routes, latest + 1)
+        pos = positions(routes, latest + 1)
         if kind == "blockers":
             ideal = self._ideal(view, unit_of[anchor], budget)
             blockers = [
@@ -697,16 +697,6 @@ class LNSSolver:
             if d not in u.droplets:
                 alone.hold(d, drop.source)
         return self._repairer.route_unit(view, alone, u, view.horizon, budget)
-
-
-def _positions(routes: Routes, n: int) -> np.ndarray:
-    """``pos[d, t]``: droplet ``d``'s cell at cycles ``0..n-1`` (parked after arrival)."""
-    out = np.empty((len(routes), n, 2), dtype=np.int64)
-    for d, r in routes.items():
-        a = np.asarray(r, dtype=np.int64)
-        out[d, : len(a)] = a
-        out[d, len(a):] = a[-1]
-    return out
 
 
 def _pins(view: TimeExpandedView) -> set[Cell]:

@@ -46,7 +46,7 @@ from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.prioritized import BOOKKEEPING
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import Reservations, TimeExpandedView, positions
 
 __all__ = ["PENALTY", "ROUND_WORK", "applies", "collisions", "squeeze"]
 
@@ -71,8 +71,7 @@ neighbourhood."""
 
 def applies(view: TimeExpandedView) -> bool:
     """True if no net has two sources or a waste-reservoir sink (see module doc)."""
-    nets = [drop.net for drop in view.droplets]
-    return not any(n.is_three_pin or n.to_waste for n in nets)
+    return not any(view.may_be_exempt(d) for d in range(len(view.droplets)))
 
 
 def collisions(res: Reservations, pos: np.ndarray) -> np.ndarray:
@@ -81,14 +80,6 @@ def collisions(res: Reservations, pos: np.ndarray) -> np.ndarray:
     n = pos.shape[1]
     t = np.minimum(np.arange(n), res.cycles - 1)
     return (res.zone[t[None, :], pos[..., 0], pos[..., 1]] - 1).sum(axis=1)
-
-
-def _row(route: list[Cell], n: int) -> np.ndarray:
-    a = np.asarray(route, dtype=np.int64).reshape(-1, 2)
-    out = np.empty((n, 2), dtype=np.int64)
-    out[: len(a)] = a[:n]
-    out[len(a):] = a[-1]
-    return out
 
 
 def squeeze(
@@ -139,7 +130,7 @@ def squeeze(
                 return None
             res.reserve(d, r)
             cur[d] = r
-        pos = np.stack([_row(cur[d], n) for d in range(len(view.droplets))])
+        pos = positions(cur, n)
         coll = collisions(res, pos)
         total = int(coll.sum())
         best, calm = total, 0
@@ -172,7 +163,7 @@ def squeeze(
             if len(new) == len(free):
                 trial = pos.copy()
                 for j, r in new.items():
-                    trial[j] = _row(r, n)
+                    trial[j] = positions({0: r}, n)[0]
                 got = collisions(res, trial)
                 if int(got.sum()) <= total:
                     cur.update(new)

@@ -166,6 +166,12 @@ class TimeExpandedView:
                 out.append(nxt)
         return out
 
+    def may_be_exempt(self, d: int) -> bool:
+        """True if droplet ``d``'s net has a mate (3-pin) or is bound for a waste reservoir:
+        some other droplets' zones may then not count for it (see :meth:`exempt_kind`)."""
+        net = self.droplets[d].net
+        return net.is_three_pin or net.to_waste
+
     def exempt_kind(self, i: int, j: int) -> str | None:
         """Why droplets ``i`` and ``j`` may come close: ``"mate"`` (one 3-pin net: always),
         ``"waste"`` (bound for one waste reservoir: inside its 3x3 box), or None."""
@@ -190,6 +196,17 @@ class TimeExpandedView:
 
 def _near(a: Cell, b: Cell) -> bool:
     return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
+
+
+def positions(routes: dict[int, list[Cell]], n: int) -> np.ndarray:
+    """``pos[d, t]``: droplet ``d``'s cell at cycles ``0..n-1`` (parked after arrival; droplets
+    ``0..len(routes)-1``, each route at most ``n`` cells)."""
+    out = np.empty((len(routes), n, 2), dtype=np.int64)
+    for d, r in routes.items():
+        a = np.asarray(r, dtype=np.int64).reshape(-1, 2)
+        out[d, : len(a)] = a
+        out[d, len(a):] = a[-1]
+    return out
 
 
 UPDATE_WORK = 30
@@ -357,8 +374,7 @@ class Reservations:
             raise ValueError(f"droplet {d} is reserved; release it before routing it again")
 
     def _has_mates(self, d: int) -> bool:
-        drop = self.view.droplets[d]
-        return drop.net.is_three_pin or drop.net.to_waste
+        return self.view.may_be_exempt(d)
 
     def allowed(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` be at ``cell`` at cycle ``t`` given the routed droplets?"""

@@ -233,8 +233,6 @@ def cheapest_route(
         best, best_t = big, None
         # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
         fixed = 1 + soft_zone[0].astype(np.int32) * penalty if zlast == 0 else None
-        # Without reservations (the squeeze's) every cell is open but for the blockages.
-        free = not res.routes
         low = np.empty((w, h), dtype=np.int32)
         for t in range(t0 + 1, deadline + 1):
             if t - t0 >= best:
@@ -250,13 +248,10 @@ def cheapest_route(
                 total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
                     best, best_t = total, t
-            if free:
-                ok = low < big
-                ok &= through
-            else:
-                ok = res.allowed_mask(d, t)
-                ok &= through
-                ok &= low < big
+            ok = low < big
+            ok &= through
+            if res.routes:  # without reservations (the squeeze's) nothing more is closed
+                ok &= res.allowed_mask(d, t)
             if not ok.any():
                 break
             new = np.where(ok, low + step, big)

@@ -16,8 +16,8 @@ from scheduler.bounds import lower_bound
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.lns import LNSSolver
 from scheduler.prioritized import PrioritizedScheduler, routes_conflict
-from scheduler.squeeze import _row, applies, collisions, squeeze
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.squeeze import applies, collisions, squeeze
+from scheduler.view import Reservations, TimeExpandedView, positions
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from scale import hard_chip  # noqa: E402
@@ -175,7 +175,7 @@ def test_collisions_are_zero_exactly_when_no_pair_breaks_a_rule(seed):
         routes[d] = cells
     res = _reserved(view, routes)
     n = view.horizon + 2
-    pos = np.stack([_row(routes[d], n) for d in range(len(routes))])
+    pos = positions(routes, n)
     coll = collisions(res, pos)
     for i in routes:
         hit = any(routes_conflict(view, i, routes[i], j, routes[j]) for j in routes if j != i)
