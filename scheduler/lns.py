@@ -9,7 +9,7 @@ and ALNS (Li et al.). A repaired solution is kept when it is not worse in the ob
     (late droplets, latest arrival, droplets at the latest arrival, sum of arrivals, used cells)
 
 compared lexicographically (once the latest arrival meets the lower bound, used cells come
-before the sum of arrivals: only they can still improve); equal solutions are kept too, so
+right after it: only they can still improve); equal solutions are kept too, so
 the search walks plateaus.
 
 Neighbourhoods (the choice adapts to what has paid off, ALNS-style roulette):
@@ -57,12 +57,11 @@ from __future__ import annotations
 import numpy as np
 
 from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSolution
-from scheduler.astar import AStarRouter, SearchStats, astar
-from scheduler.base import Goal
+from scheduler.astar import AStarRouter
 from scheduler.bounds import lower_bound
 from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
+from scheduler.polish import polish_cells
 from scheduler.prioritized import (
-    BOOKKEEPING,
     PrioritizedScheduler,
     Unit,
     routes_conflict,
@@ -78,9 +77,6 @@ NEIGHBOURHOODS = ("latest", "blockers", "window", "random")
 
 REPAIR_ROUTERS = ("astar", "same")
 """The per-droplet router of the repairs: space-time A*, or the scheduler's own."""
-
-CELL_PENALTY = 4
-"""Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
 
 POLISH_FLOOR = 3.0
 """Reference seconds of work the search at the bound may always take (see ``polish_work``)."""
@@ -487,122 +483,12 @@ class LNSSolver:
         budget: Budget,
         rng: np.random.Generator,
     ) -> tuple[Routes, tuple, bool]:
-        """Fewer cells at the latest arrival: each single-droplet net in turn (most cells of
-        its own first), then random pairs of nets whose routes come close, re-routed over as
-        few cells no other route uses as they can (:meth:`_cells_repair`); a change is kept
-        when the objective is not worse. Returns the best routes, their objective and whether
-        the budget ran out (``res`` holds the routes returned)."""
-        singles = [u.droplets[0] for u in units if len(u.droplets) == 1]
-        if not singles:
-            return routes, key, False
-        pins = _pins(view)
-
-        def own() -> dict[int, int]:
-            counts: dict[Cell, int] = {}
-            for r in routes.values():
-                for c in set(r) - pins:
-                    counts[c] = counts.get(c, 0) + 1
-            return {d: sum(counts[c] == 1 for c in set(routes[d]) - pins) for d in singles}
-
-        seen = res.work
-
-        def charge() -> None:
-            # The attempt's reservation updates, once ``res`` holds ``routes`` again.
-            nonlocal seen
-            used, seen = res.work - seen, res.work
-            budget.charge(used)
-
-        def attempt(free: list[int]) -> bool:
-            nonlocal routes, key
-            new = self._cells_repair(view, res, routes, free, key[1], budget)
-            if new is None:
-                charge()
-                return False
-            new_key = _objective(view, new, deadline, bound)
-            if new_key > key:
-                for d in free:
-                    res.release(d)
-                    res.reserve(d, routes[d])
-                charge()
-                return False
-            better = new_key < key
-            routes, key = new, new_key
-            charge()
-            return better
-
-        try:
-            for _ in range(2):
-                mine = own()
-                order = sorted((d for d in singles if mine[d]), key=lambda d: (-mine[d], d))
-                gains = [attempt([d]) for d in order]  # every droplet tried, gain or not
-                if not any(gains):
-                    break
-            pos = positions(routes, key[1] + 1)
-            misses = 0
-            while len(singles) > 1 and misses < self.polish * len(singles):
-                budget.check()
-                d = singles[int(rng.integers(len(singles)))]
-                near = np.abs(pos[singles] - pos[d][None]).max(axis=2).min(axis=1)
-                near = near.astype(float)
-                near[singles.index(d)] = np.inf
-                e = singles[int(np.argmin(near + rng.random(len(near))))]
-                self.stats["polish"] = self.stats.get("polish", 0) + 1
-                if attempt(list(rng.permutation([d, e]))):
-                    misses = 0
-                    pos = positions(routes, key[1] + 1)
-                else:
-                    misses += 1
-        except OutOfBudget:
-            return routes, key, True  # _cells_repair left ``res`` holding ``routes``
-        return routes, key, False
-
-    def _cells_repair(
-        self,
-        view: TimeExpandedView,
-        res: Reservations,
-        routes: Routes,
-        free: list[int],
-        latest: int,
-        budget: Budget,
-    ) -> Routes | None:
-        """Re-route the droplets ``free`` in turn by ``latest``, each by space-time A* where a
-        cycle on a cell no other route uses costs ``CELL_PENALTY`` cycles more (``res``
-        updated); None if one finds no route (then, as when the budget runs out, ``res`` is
-        as before)."""
-        for d in free:
-            res.release(d)
-        new = dict(routes)
-        # Free cells: the pins and the cells of every route that stays; each re-routed
-        # droplet's new route frees its cells for the next.
-        zone = np.ones((1, view.width, view.height), dtype=np.int16)
-        for cells in [list(_pins(view))] + [r for j, r in new.items() if j not in free]:
-            xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-            zone[0, xy[:, 0], xy[:, 1]] = 0
-
-        def undo(k: int) -> None:
-            for j in free[:k]:
-                res.release(j)
-            for j in free:
-                res.reserve(j, routes[j])
-
-        for k, d in enumerate(free):
-            stats = SearchStats()
-            drop = view.droplets[d]
-            path = astar(view, res, d, drop.source, 0, Goal(drop.sink), latest,
-                         soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
-            try:
-                budget.charge(BOOKKEEPING * stats.units())
-            except OutOfBudget:
-                undo(k)  # ``res`` as before, then the caller keeps its routes
-                raise
-            if path is None:
-                undo(k)
-                return None
-            new[d] = list(path)
-            res.reserve(d, new[d])
-            xy = np.asarray(new[d], dtype=np.int64).reshape(-1, 2)
-            zone[0, xy[:, 0], xy[:, 1]] = 0
-        return new
+        """Fewer cells at the latest arrival (:func:`scheduler.polish.polish_cells`): the best
+        routes, their objective and whether the budget ran out (``res`` holds the routes
+        returned; the polish charges its own reservation updates)."""
+        return polish_cells(view, res, routes, units,
+                            lambda r: _objective(view, r, deadline, bound), budget, rng,
+                            patience=self.polish, stats=self.stats)
 
     def _exact(
         self,
@@ -708,11 +594,11 @@ def _objective(
     view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None
 ) -> tuple[int, ...]:
     """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells); at the
-    ``bound`` with no late droplet, used cells before the sum of arrivals."""
+    ``bound`` with no late droplet, used cells right after the latest arrival."""
     arrivals = [len(r) - 1 for r in routes.values()]
     latest = max(arrivals)
     cells = {c for r in routes.values() for c in r} - _pins(view)
     late = sum(a > deadline for a in arrivals)
     if bound is not None and latest <= bound and not late:
-        return (late, latest, arrivals.count(latest), len(cells), sum(arrivals))
+        return (late, latest, len(cells), arrivals.count(latest), sum(arrivals))
     return (late, latest, arrivals.count(latest), sum(arrivals), len(cells))
