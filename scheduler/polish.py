@@ -15,16 +15,28 @@ the sink) goes first, the other over as few new cells as it can with its mate's 
 and where it meets its mate on the way it rides along from there (a merge). Every A* call
 and reservation update is charged to the work budget (:mod:`scheduler.budget`).
 
+A 3-pin net whose droplets go their own ways round the chip (14 cells) is polished into one
+that meets at cycle 2 and rides along to the sink (8 cells), by the same latest arrival:
+
 >>> from dmfb.model import Net, Problem, Subproblem
->>> from scheduler.astar import AStarRouter
->>> from scheduler.lns import LNSSolver
->>> from scheduler.prioritized import PrioritizedScheduler
->>> nets = (Net("a", ((0, 0),), (6, 0)), Net("b", ((0, 2),), (6, 2)))
->>> sub = Subproblem(1, (), nets)
->>> p = Problem("two", 7, 7, (sub,), 30)
->>> sol = LNSSolver(PrioritizedScheduler(AStarRouter())).solve(p, sub)
->>> sol.latest_arrival, used_cells(sol.droplets)
-(6, 10)
+>>> from scheduler.prioritized import units_of
+>>> sub = Subproblem(1, (), (Net("m", ((0, 0), (0, 4)), (6, 2)),))
+>>> view = TimeExpandedView(Problem("merge", 7, 5, (sub,), 30), sub)
+>>> routes = {0: [(x, 0) for x in range(7)] + [(6, 1), (6, 2)],
+...           1: [(x, 4) for x in range(7)] + [(6, 3), (6, 2)]}
+>>> res = Reservations(view)
+>>> for d, r in routes.items():
+...     res.reserve(d, r)
+>>> def objective(r):  # (latest arrival, used cells)
+...     return max(len(x) - 1 for x in r.values()), len(set().union(*r.values()) - pins_of(view))
+>>> objective(routes)
+(8, 14)
+>>> new, key, spent = polish_cells(view, res, routes, units_of(view), objective, Budget(1.0),
+...                                np.random.default_rng(0))
+>>> key, new[1][:4]
+((8, 8), [(0, 4), (0, 3), (0, 2), (1, 2)])
+>>> new[0][2:] == new[1][2:]
+True
 """
 
 from __future__ import annotations
@@ -40,10 +52,21 @@ from scheduler.budget import Budget, OutOfBudget
 from scheduler.prioritized import BOOKKEEPING, Unit
 from scheduler.view import Reservations, TimeExpandedView, positions
 
-__all__ = ["CELL_PENALTY", "polish_cells", "used_cells"]
+__all__ = ["CELL_PENALTY", "MOVE_WORK", "PARTNERS", "pins_of", "polish_cells", "used_cells"]
 
 CELL_PENALTY = 4
 """Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
+
+MOVE_WORK = 100
+"""Work units charged per move besides its A* calls and reservation updates: choosing the
+nets and comparing the objectives (about 0.1 ms a move on in-vitro_1 and protein_1)."""
+
+SHARE_DISCOUNT = 2
+"""Of :data:`CELL_PENALTY`, what a new cell costs less where a droplet still to be re-routed
+in the same move could pass it by the latest arrival (0: no discount)."""
+
+PARTNERS = 2
+"""The most nets moved with the chosen one (1: pairs only; 2: in-vitro_1 IACA seed 0 .. cells)."""
 
 Routes = dict[int, list[Cell]]
 
@@ -70,6 +93,12 @@ class _Polish:
         self.latest = max(len(r) - 1 for r in routes.values())
         self.pins = pins_of(view)
         self.seen = res.work
+        # reach[d]: the cells droplet d could pass by the latest arrival (Manhattan).
+        xs, ys = np.ogrid[: view.width, : view.height]
+        self.reach = [
+            abs(xs - a[0]) + abs(ys - a[1]) + abs(xs - b[0]) + abs(ys - b[1]) <= self.latest
+            for a, b in ((drop.source, drop.sink) for drop in view.droplets)
+        ]
 
     def charge(self) -> None:
         """Charge the reservation updates since the last charge (``res`` holds ``routes``)."""
@@ -86,10 +115,12 @@ class _Polish:
                 counts[c] = counts.get(c, 0) + 1
         return {u: sum(counts[c] == 1 for c in cells) for u, cells in mine.items()}
 
-    def attempt(self, free: list[Unit]) -> bool:
-        """Re-route the nets ``free`` in this order; True if the objective improved."""
+    def attempt(self, free: list[Unit], flip: frozenset[int] = frozenset()) -> bool:
+        """Re-route the nets ``free`` in this order (the 3-pin nets in ``flip`` with their
+        droplets the other way round); True if the objective improved."""
         self.stats["polish"] = self.stats.get("polish", 0) + 1
-        new = self.reroute(free)
+        self.budget.charge(MOVE_WORK)
+        new = self.reroute(free, flip)
         if new is None:
             self.charge()
             return False
@@ -105,7 +136,7 @@ class _Polish:
         self.charge()
         return better
 
-    def reroute(self, free: list[Unit]) -> Routes | None:
+    def reroute(self, free: list[Unit], flip: frozenset[int] = frozenset()) -> Routes | None:
         """The nets ``free`` re-routed in turn over as few new cells as they can (``res``
         holds the new routes), or None (``res`` as before, also when the budget runs out)."""
         res, view = self.res, self.view
@@ -114,13 +145,16 @@ class _Polish:
             res.release(d)
             res.hold(d, view.droplets[d].source)  # the later ones must still get away
         new = dict(self.routes)
-        # Free cells: the pins and the cells of every route that stays; each re-routed
-        # droplet's new route frees its cells for the next.
-        zone = np.ones((1, view.width, view.height), dtype=np.int16)
+        # New cells: all but the pins and the cells of every route that stays; each re-routed
+        # droplet's new route takes its cells out for the next.
+        fresh = np.ones((view.width, view.height), dtype=bool)
         fixed = set(freed)
         for cells in [list(self.pins)] + [r for j, r in new.items() if j not in fixed]:
             xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-            zone[0, xy[:, 0], xy[:, 1]] = 0
+            fresh[xy[:, 0], xy[:, 1]] = False
+        seq = [(u, d) for u in free
+               for d in (self._droplet_order(u)[::-1] if u.net in flip
+                         else self._droplet_order(u))]
         done: list[int] = []
 
         def undo() -> None:
@@ -129,21 +163,26 @@ class _Polish:
                 res.reserve(j, self.routes[j])
 
         try:
-            for u in free:
-                for d in self._droplet_order(u):
-                    path = self._cheapest(d, zone)
-                    if path is None:
-                        undo()
-                        return None
-                    mate = [j for j in u.droplets if j != d and j in done]
-                    if mate:
-                        path = _merged(path, new[mate[0]])
-                    res.release(d)
-                    new[d] = path
-                    res.reserve(d, path)
-                    done.append(d)
-                    xy = np.asarray(path, dtype=np.int64).reshape(-1, 2)
-                    zone[0, xy[:, 0], xy[:, 1]] = 0
+            for k, (u, d) in enumerate(seq):
+                zone = fresh * np.int16(CELL_PENALTY)
+                if SHARE_DISCOUNT and k + 1 < len(seq):
+                    # A new cell a droplet still to come could reach by the latest arrival
+                    # costs a little less: ties go to the cells the next ones may share.
+                    later = np.any([self.reach[j] for _, j in seq[k + 1:]], axis=0)
+                    zone -= (fresh & later) * np.int16(SHARE_DISCOUNT)
+                path = self._cheapest(d, zone[None])
+                if path is None:
+                    undo()
+                    return None
+                mate = [j for j in u.droplets if j != d and j in done]
+                if mate:
+                    path = _merged(path, new[mate[0]])
+                res.release(d)
+                new[d] = path
+                res.reserve(d, path)
+                done.append(d)
+                xy = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+                fresh[xy[:, 0], xy[:, 1]] = False
         except OutOfBudget:
             undo()
             raise
@@ -169,7 +208,7 @@ class _Polish:
         drop = self.view.droplets[d]
         try:
             return astar(self.view, self.res, d, drop.source, 0, Goal(drop.sink), self.latest,
-                         soft_zone=zone, penalty=CELL_PENALTY, stats=stats)
+                         soft_zone=zone, penalty=1, stats=stats)
         finally:
             self.res.hold(d, drop.source)
             self.budget.charge(BOOKKEEPING * stats.units())
@@ -196,7 +235,9 @@ class _Polish:
                 mine = self.own()
                 order = sorted((u for u in self.units if mine[u]),
                                key=lambda u: (-mine[u], u.net))
-                gains = [self.attempt([u]) for u in order]  # every net tried, gain or not
+                # Every net tried, gain or not; a 3-pin net both ways round.
+                gains = [self.attempt([u], flip) for u in order
+                         for flip in (frozenset(), frozenset({u.net}))[: len(u.droplets)]]
                 if not any(gains):
                     break
             n = len(self.units)
@@ -204,10 +245,12 @@ class _Polish:
             while n > 1 and misses < patience * n:
                 self.budget.check()
                 u = self.units[int(self.rng.integers(n))]
-                k = 1 if n == 2 else int(self.rng.integers(1, 3))
+                k = int(self.rng.integers(1, min(PARTNERS, n - 1) + 1))
                 free = self.near(u, k)
                 free = [free[i] for i in self.rng.permutation(len(free))]
-                misses = 0 if self.attempt(free) else misses + 1
+                flip = frozenset(v.net for v in free
+                                 if len(v.droplets) == 2 and self.rng.random() < 0.5)
+                misses = 0 if self.attempt(free, flip) else misses + 1
         except OutOfBudget:
             return True  # ``res`` holds ``routes`` again
         return False
