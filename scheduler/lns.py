@@ -38,9 +38,10 @@ near it until none is left (a legal routing, one cycle faster) or its rounds run
 Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
 runs again with a relaxed horizon, and the same search minimises the number of late droplets
 first. Every answer carries the lower bound and the search stops as soon as the latest
-arrival meets it, after a *cell polish*: each droplet, then pairs of droplets whose routes
-come close, re-routed by space-time A* where a cycle on a cell no other route uses costs
-extra (:data:`CELL_PENALTY`), by the latest arrival, kept when the objective is not worse.
+arrival meets it, after a *cell polish* (:mod:`scheduler.polish`): each net, then a net and
+the nets whose routes come close, 3-pin nets included, re-routed by space-time A* where a
+cycle on a cell no other route uses costs extra, by the latest arrival, kept when the
+objective is not worse.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.astar import AStarRouter
@@ -119,8 +120,8 @@ class LNSSolver:
       with the first solution): on small dense chips it proves the optimum outright, and
       where it runs out it still proves a better lower bound (0: skip it); only where
       cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
-    * ``polish``: at the bound, the cell polish gives up after ``polish`` x droplets pair
-      moves without a gain, and this many LNS rounds without one follow (0: stop at once);
+    * ``polish``: at the bound, the cell polish gives up after ``polish`` x nets moves
+      without a gain, and this many LNS rounds without one follow (0: stop at once);
     * ``polish_work``: the work at the bound (the polish and the rounds after it) is at most
       this many times the work spent reaching the bound, or :data:`POLISH_FLOOR` seconds if
       that is more: on a big chip only the cells can still improve there, and they must not

@@ -6,14 +6,18 @@ around the fixed others, each droplet by space-time A* by the latest arrival whe
 on a cell no route uses costs :data:`CELL_PENALTY` cycles more (the soft zones of
 :func:`scheduler.astar.astar`), and keeps a change when the objective is not worse:
 
-1. each net alone, the one with the most cells of its own first, while a pass gains;
+1. each net alone, the one with the most cells of its own first, while a pass gains (two
+   passes at most);
 2. then a net and the one or two nets whose routes come closest to it in space-time, in a
    random order, until ``patience`` x nets such moves in a row gained nothing.
 
-Every net takes part, 3-pin nets included: the farther droplet (or the one that starts on
-the sink) goes first, the other over as few new cells as it can with its mate's cells free,
-and where it meets its mate on the way it rides along from there (a merge). Every A* call
-and reservation update is charged to the work budget (:mod:`scheduler.budget`).
+Every net takes part, 3-pin nets included: one droplet goes first (in the passes, the
+farther one, then the other; in the moves, either at random; one that starts on the sink
+only waits there), the other over as few new cells as it can with its mate's cells free, and
+where it meets its mate on the way it rides along from there (a merge). A new cell that a
+droplet still to be re-routed in the same move could pass by the latest arrival costs
+:data:`SHARE_DISCOUNT` less, so that ties go to cells the next droplets may share. Every A*
+call, reservation update and move is charged to the work budget (:mod:`scheduler.budget`).
 
 A 3-pin net whose droplets go their own ways round the chip (14 cells) is polished into one
 that meets at cycle 2 and rides along to the sink (8 cells), by the same latest arrival:
@@ -41,21 +45,22 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
 
-from dmfb.model import Cell, DropletRoute
+from dmfb.model import Cell
 from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.prioritized import BOOKKEEPING, Unit
 from scheduler.view import Reservations, TimeExpandedView, positions
 
-__all__ = ["CELL_PENALTY", "MOVE_WORK", "PARTNERS", "pins_of", "polish_cells", "used_cells"]
+__all__ = ["CELL_PENALTY", "MOVE_WORK", "PARTNERS", "SHARE_DISCOUNT", "pins_of", "polish_cells"]
 
 CELL_PENALTY = 4
-"""Cycles a step onto a cell no other route uses costs in the cell polish (A*'s soft zone)."""
+"""Cycles each cycle on a cell no other route uses costs extra in the cell polish (A*'s soft
+zone; 8, 16 and 50 gave the same cells on in-vitro_1 before 3-pin nets took part)."""
 
 MOVE_WORK = 100
 """Work units charged per move besides its A* calls and reservation updates: choosing the
@@ -66,15 +71,10 @@ SHARE_DISCOUNT = 2
 in the same move could pass it by the latest arrival (0: no discount)."""
 
 PARTNERS = 2
-"""The most nets moved with the chosen one (1: pairs only; 2: in-vitro_1 IACA seed 0 .. cells)."""
+"""The most nets moved with the chosen one (1: pairs only, which left IACA's protein_1 and
+protein_2 at 1575 and 930 cells against 1569 and 928 with up to two, seed 0)."""
 
 Routes = dict[int, list[Cell]]
-
-
-def used_cells(droplets: Sequence[DropletRoute]) -> int:
-    """Distinct cells of the routes, the sources and sinks aside."""
-    pins = {d.source for d in droplets} | {d.sink for d in droplets}
-    return len({c for d in droplets for c in d.route} - pins)
 
 
 def pins_of(view: TimeExpandedView) -> set[Cell]:
