@@ -71,8 +71,8 @@ SHARE_DISCOUNT = 2
 in the same move could pass it by the latest arrival (0: no discount)."""
 
 PARTNERS = 2
-"""The most nets moved with the chosen one (1: pairs only, which left IACA's protein_1 and
-protein_2 at 1575 and 930 cells against 1569 and 928 with up to two, seed 0)."""
+"""The most nets moved with the chosen one (1: pairs only; over the four assays with IACA and
+A*, seeds 0-2, pairs only gave 5903 / 5915 / 5923 cells against 5902 / 5914 / 5920)."""
 
 Routes = dict[int, list[Cell]]
 
