@@ -148,8 +148,8 @@ class _Polish:
         # New cells: all but the pins and the cells of every route that stays; each re-routed
         # droplet's new route takes its cells out for the next.
         fresh = np.ones((view.width, view.height), dtype=bool)
-        fixed = set(freed)
-        for cells in [list(self.pins)] + [r for j, r in new.items() if j not in fixed]:
+        moving = set(freed)
+        for cells in [list(self.pins)] + [r for j, r in new.items() if j not in moving]:
             xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
             fresh[xy[:, 0], xy[:, 1]] = False
         seq = [(u, d) for u in free
