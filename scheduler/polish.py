@@ -159,7 +159,8 @@ class _Polish:
 
         def undo() -> None:
             for j in freed:
-                res.release(j)
+                if j in res.routes:  # held, or re-routed already
+                    res.release(j)
                 res.reserve(j, self.routes[j])
 
         try:
@@ -177,7 +178,6 @@ class _Polish:
                 mate = [j for j in u.droplets if j != d and j in done]
                 if mate:
                     path = _merged(path, new[mate[0]])
-                res.release(d)
                 new[d] = path
                 res.reserve(d, path)
                 done.append(d)
@@ -202,15 +202,19 @@ class _Polish:
 
     def _cheapest(self, d: int, zone: np.ndarray) -> list[Cell] | None:
         """Droplet ``d``'s route by the latest arrival over as few cycles in ``zone`` as it
-        can (``d`` held at its source in ``res``), its work charged."""
+        can, its work charged; ``d``, held at its source in ``res``, is released, and held
+        again if there is no route."""
         self.res.release(d)
         stats = SearchStats()
         drop = self.view.droplets[d]
+        path = None
         try:
-            return astar(self.view, self.res, d, drop.source, 0, Goal(drop.sink), self.latest,
+            path = astar(self.view, self.res, d, drop.source, 0, Goal(drop.sink), self.latest,
                          soft_zone=zone, penalty=1, stats=stats)
+            return path
         finally:
-            self.res.hold(d, drop.source)
+            if path is None:
+                self.res.hold(d, drop.source)
             self.budget.charge(BOOKKEEPING * stats.units())
 
     def near(self, u: Unit, k: int) -> list[Unit]:
