@@ -61,7 +61,7 @@ from dmfb.model import Cell, DropletRoute, Problem, Subproblem, SubproblemSoluti
 from scheduler.astar import AStarRouter
 from scheduler.bounds import lower_bound
 from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
-from scheduler.polish import polish_cells
+from scheduler.polish import pins_of, polish_cells
 from scheduler.prioritized import (
     PrioritizedScheduler,
     Unit,
@@ -586,10 +586,6 @@ class LNSSolver:
         return self._repairer.route_unit(view, alone, u, view.horizon, budget)
 
 
-def _pins(view: TimeExpandedView) -> set[Cell]:
-    """The sources and sinks (not counted as used cells)."""
-    return {drop.source for drop in view.droplets} | {drop.sink for drop in view.droplets}
-
 
 def _objective(
     view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None
@@ -598,7 +594,7 @@ def _objective(
     ``bound`` with no late droplet, used cells right after the latest arrival."""
     arrivals = [len(r) - 1 for r in routes.values()]
     latest = max(arrivals)
-    cells = {c for r in routes.values() for c in r} - _pins(view)
+    cells = {c for r in routes.values() for c in r} - pins_of(view)
     late = sum(a > deadline for a in arrivals)
     if bound is not None and latest <= bound and not late:
         return (late, latest, len(cells), arrivals.count(latest), sum(arrivals))
