@@ -45,7 +45,6 @@ from dmfb.model import Cell
 from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
-from scheduler.prioritized import BOOKKEEPING
 from scheduler.view import Reservations, TimeExpandedView, positions
 
 __all__ = ["PENALTY", "ROUND_WORK", "applies", "collisions", "squeeze"]
@@ -98,7 +97,8 @@ def squeeze(
     ``res`` must hold ``routes`` (legal, every arrival and ``target`` at most the view's
     horizon, as in the LNS); it holds the answer afterwards, or ``routes`` again
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
-    is charged as the scheduler charges its router's calls, each round :data:`ROUND_WORK`;
+    is charged its A* units (without the scheduler's :data:`~scheduler.prioritized.BOOKKEEPING`
+    factor: no scheduler bookkeeping surrounds these calls), each round :data:`ROUND_WORK`;
     ``res``'s own update work is left to the caller (it counts it in ``res.work``).
     """
     n = view.horizon + 2
@@ -112,7 +112,9 @@ def squeeze(
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                          soft_zone=res.zone, penalty=PENALTY, stats=stats)
         finally:
-            budget.charge(BOOKKEEPING * stats.units())
+            # Measured with the factor 2 of the scheduler's calls (24_24_1, 24_24_5, 32_32_4,
+            # 32_32_6): the squeezes' CPU was 0.55-0.68 of their charge.
+            budget.charge(stats.units())
 
     def restore() -> None:
         for d in cur:
