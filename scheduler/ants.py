@@ -276,7 +276,7 @@ class AntRouter:
         if dist is None:
             if len(self._dist_cache) > 512:
                 self._dist_cache.clear()
-            ok = free.reshape(-1).tolist()
+            ok = free.reshape(-1).copy()
             ok[cell[0] * view.height + cell[1]] = True  # a merge cell may lie in a module
             flat = np.array(view.bfs(ok, None, cell[0] * view.height + cell[1]), dtype=float)
             dist = np.where(flat < 0, _INF, flat).reshape(free.shape)
@@ -535,7 +535,7 @@ class _Colony:
         """The window's last cycle; :meth:`AntRouter._window` cuts it to the earliest arrival."""
         self.start = self.flat(start)
         cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
-        allowed = res.allowed_masks(d)[cycles]  # cached by the reservations, exemptions included
+        allowed = res.allowed_at(d, cycles)  # exemptions included
         n = bound - t0 + 1
         self.open = _pad(allowed & free[None], False).reshape(n, -1)
         router.stats.cells += self.open.size

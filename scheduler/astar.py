@@ -260,7 +260,7 @@ class _SinkGoal:
         if not self.goal_at[ts]:
             return [self.far] * sp.ncell
         sp.stats.cells += 4 * sp.ncell
-        free = sp.ok_arr[ts].reshape(-1).tolist()
+        free = sp.ok_arr[ts].reshape(-1)
         dfin = sp.view.bfs(free, sp.inblock, self.gc)
         return [self.far if v < 0 else max(v, a) for v, a in zip(dfin, self.hnear, strict=True)]
 

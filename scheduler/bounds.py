@@ -51,7 +51,7 @@ def droplet_distances(view: TimeExpandedView, d: int) -> tuple[np.ndarray, np.nd
     drop = view.droplets[d]
     h = view.height
     bwd = _as_grid(view, view.distances(d))
-    free = view.passable_mask(d).reshape(-1).tolist()
+    free = view.passable_mask(d).reshape(-1)
     sx, sy = drop.source
     if not view.in_array(drop.source):
         fwd = np.full((view.width, h), UNREACHABLE, dtype=np.int64)

@@ -38,6 +38,16 @@ STEPS: tuple[Cell, ...] = ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
 _NEIGHBOURS: dict[tuple[int, int], list[tuple[int, ...]]] = {}
 """Neighbour tables by array size (they depend on nothing else)."""
 
+_BFS_CACHE: dict[tuple, list[int]] = {}
+"""Distance maps by (width, height, free cells, start module, target): see
+:meth:`TimeExpandedView.bfs`."""
+_BFS_CACHE_CELLS = 12_000_000
+"""Map cells kept before the table starts again (324 maps of 192 x 192; the views hold most
+of them anyway)."""
+
+_NEIGHBOUR_ARRAYS: dict[tuple[int, int], np.ndarray] = {}
+"""The same as numpy arrays of the four steps (see :meth:`TimeExpandedView.bfs`)."""
+
 
 class TimeExpandedView:
     """Cells, moves and droplets of one subproblem, with a horizon in cycles.
@@ -109,38 +119,80 @@ class TimeExpandedView:
         if got is not None:
             return got
         h = self.height
-        ok = self.passable_mask(d).reshape(-1).tolist()
+        ok = self.passable_mask(d).reshape(-1)
         start = self.start_block(d)
-        inblock = start.reshape(-1).tolist() if start is not None else None
+        inblock = start.reshape(-1) if start is not None else None
         sx, sy = self.droplets[d].sink
         dist = self.bfs(ok, inblock, sx * h + sy)
         self._distances[d] = dist
         return dist
 
-    def bfs(self, free: list, inblock: list | None, target: int) -> list[int]:
+    def bfs(self, free: Sequence, inblock: Sequence | None, target: int) -> list[int]:
         """Fewest moves from each flat cell to flat cell ``target`` over the ``free`` cells
         (``-1``: unreachable); moves out of the start module ``inblock`` are legal, moves
         into it from outside are not."""
-        nbrs = self.neighbours()
-        dist = [-1] * len(free)
-        if not free[target]:
-            return dist
+        n = self.width * self.height
+        free_a = np.asarray(free, dtype=bool).reshape(-1)
+        block_a = None if inblock is None else np.asarray(inblock, dtype=bool).reshape(-1)
+        # A pure function of its arguments, asked again for each view of one chip (the
+        # solvers' views, the ant router's maps): answered from a shared table. Callers only
+        # read the list.
+        key = (self.width, self.height, free_a.tobytes(),
+               None if block_a is None else block_a.tobytes(), int(target))
+        got = _BFS_CACHE.get(key)
+        if got is not None:
+            return got
+        if len(_BFS_CACHE) * n >= _BFS_CACHE_CELLS:
+            _BFS_CACHE.clear()
+        out = _BFS_CACHE[key] = self._bfs(free_a, block_a, int(target))
+        return out
+
+    def _bfs(self, free: np.ndarray, inblock: np.ndarray | None, target: int) -> list[int]:
+        n = self.width * self.height
+        # Level by level in numpy (distances in a graph are unique, so any breadth-first
+        # order gives the same list); the extra last entry is the off-array sentinel.
+        dist = np.full(n + 1, -1, dtype=np.int64)
+        open_ = np.zeros(n + 1, dtype=bool)
+        open_[:n] = free
+        if not open_[target]:
+            return dist[:n].tolist()
+        nb = self._neighbour_array()
+        block = None
+        if inblock is not None:
+            block = np.zeros(n + 1, dtype=bool)
+            block[:n] = inblock
         dist[target] = 0
-        frontier = [target]
-        while frontier:
-            nxt = []
-            for v in frontier:
-                dv = dist[v] + 1
-                for u in nbrs[v]:
-                    # u -> v must be a legal move: no entering the start block from outside.
-                    if dist[u] >= 0 or not free[u]:
-                        continue
-                    if inblock is not None and inblock[v] and not inblock[u]:
-                        continue
-                    dist[u] = dv
-                    nxt.append(u)
-            frontier = nxt
-        return dist
+        open_[target] = False
+        frontier = np.array([target], dtype=np.int64)
+        level = 0
+        while frontier.size:
+            level += 1
+            cand = nb[frontier]
+            if block is not None:
+                # u -> v must be a legal move: no entering the start block from outside.
+                cand = np.where(block[frontier][:, None] & ~block[cand], n, cand)
+            cand = cand.reshape(-1)
+            cand = np.unique(cand[open_[cand]])
+            open_[cand] = False
+            dist[cand] = level
+            frontier = cand
+        return dist[:n].tolist()
+
+    def _neighbour_array(self) -> np.ndarray:
+        """``nb[c]``: the four orthogonal neighbours of flat cell ``c`` (``width * height``
+        where off the array)."""
+        key = (self.width, self.height)
+        got = _NEIGHBOUR_ARRAYS.get(key)
+        if got is None:
+            w, h = key
+            x, y = np.divmod(np.arange(w * h, dtype=np.int64), h)
+            cols = []
+            for dx, dy in STEPS[1:]:
+                nx, ny = x + dx, y + dy
+                on = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < h)
+                cols.append(np.where(on, nx * h + ny, w * h))
+            got = _NEIGHBOUR_ARRAYS[key] = np.stack(cols, axis=1)
+        return got
 
     def neighbours(self) -> list[tuple[int, ...]]:
         """For each flat cell index ``x * height + y``: the flat indices of :meth:`moves`."""
@@ -233,6 +285,8 @@ class Reservations:
         self._masks: dict[int, tuple[int, np.ndarray]] = {}
         self._parks: dict[int, tuple[int, np.ndarray]] = {}
         self._pts: dict[int, tuple] = {}
+        self._used: dict[Cell, int] = {}
+        """How many routes (holds aside) visit each cell, kept by reserve and release."""
         self.work = 0
         """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
         of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
@@ -337,6 +391,10 @@ class Reservations:
         self.work += UPDATE_WORK + len(route) // 2
         self.routes[d] = list(route)
         self.parked[d] = park
+        if len(route) > 1:
+            used = self._used
+            for c in {tuple(c) for c in route}:
+                used[c] = used.get(c, 0) + 1
         self._apply(route, +1, park, d)
 
     def hold(self, d: int, cell: Cell) -> None:
@@ -347,6 +405,13 @@ class Reservations:
         """Remove droplet ``d``'s route (rip-up); returns it."""
         route = self.routes.pop(d)
         park = self.parked.pop(d)
+        if len(route) > 1:
+            used = self._used
+            for c in {tuple(c) for c in route}:
+                if used[c] == 1:
+                    del used[c]
+                else:
+                    used[c] -= 1
         self.work += UPDATE_WORK + len(route) // 2
         self._apply(route, -1, park, d)
         return route
@@ -394,6 +459,26 @@ class Reservations:
         """
         return self._cached(d)
 
+    def allowed_at(self, d: int, cycles: np.ndarray | slice) -> np.ndarray:
+        """``allowed_masks(d)[cycles]`` (cycles below :attr:`cycles`, an index array or a
+        slice), a new array; for a droplet with no net-mate or waste partner only those
+        slices of the zone counts are read (a big chip's masks of every cycle take hundreds
+        of MB)."""
+        self._unreserved(d)
+        if not self._has_mates(d):
+            return self.zone[cycles] == 0
+        return self._cached(d)[cycles].copy()
+
+    def closed_into(self, d: int, t: int, out: np.ndarray) -> None:
+        """Write into ``out[x, y]`` whether droplet ``d`` may NOT be at ``(x, y)`` at cycle
+        ``t`` (:meth:`allowed_mask` negated, blockages ignored) without a new array."""
+        self._unreserved(d)
+        t = min(t, self.cycles - 1)
+        if not self._has_mates(d):
+            np.not_equal(self.zone[t], 0, out=out)
+        else:
+            np.logical_not(self._cached(d)[t], out=out)
+
     def park_masks(self, d: int) -> np.ndarray:
         """``park[t, x, y]``: droplet ``d`` may be at ``(x, y)`` from cycle ``t`` on for good."""
         ok = self._cached(d)
@@ -437,7 +522,7 @@ class Reservations:
     def used_cells(self) -> set[Cell]:
         """The cells the routed droplets' routes visit (holds at a source left out): a route
         through them adds no cell to the solution's used cells."""
-        return {c for r in self.routes.values() if len(r) > 1 for c in r}
+        return set(self._used)
 
     def _cached(self, d: int) -> np.ndarray:
         self._unreserved(d)

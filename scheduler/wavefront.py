@@ -35,6 +35,7 @@ VM for 12 x 12 to 192 x 192 arrays (about a microsecond a unit).
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -209,6 +210,7 @@ def cheapest_route(
     spent = _check(view, res, d, goal, "cheapest_route", t0, deadline)
     if spent is None:
         return None
+    pool: _Layers | None = None
     try:
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
@@ -224,46 +226,139 @@ def cheapest_route(
         park = np.cumsum(zs[::-1])[::-1] * penalty + forever
         big = np.int32(1 << 30)
         through = _through(view, goal.cell)
-        cost = np.full((w + 2, h + 2), big, dtype=np.int32)
-        inner = cost[1:-1, 1:-1]
-        inner[x0, y0] = int(soft_zone[min(t0, zlast), x0, y0]) * penalty
         if start == goal.cell:
             return [start] if col[min(t0, last)] else None
-        layers = [inner.copy()]
+        # The costs of a cycle on the padded grid, flattened (row stride hp): the four
+        # neighbours of flat cell k are k -+ 1 and k -+ hp, so a sweep is a few ufuncs over
+        # one contiguous run [lo, hi) of cells (numpy is several times slower on the strided
+        # 2-d slices). The run holds border cells too; they stay closed, so always big.
+        hp = h + 2
+        lo, hi = hp + 1, w * hp + h + 1
+        pool = _Layers((w + 2) * hp)
+        cur = pool.take()
+        cur.fill(big)
+        cur[(x0 + 1) * hp + y0 + 1] = int(soft_zone[min(t0, zlast), x0, y0]) * penalty
+        layers = [cur.reshape(w + 2, hp)[1:-1, 1:-1]]
+        ks = (sx + 1) * hp + sy + 1 - lo
         best, best_t = big, None
         # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
-        fixed = 1 + soft_zone[0].astype(np.int32) * penalty if zlast == 0 else None
-        low = np.empty((w, h), dtype=np.int32)
+        fixed = _run(1 + soft_zone[0].astype(np.int32) * penalty, lo, hi, 1) if zlast == 0 \
+            else None
+        low = np.empty(hi - lo, dtype=np.int32)
+        closed = _Closed(res, d, through, lo, hi)
         for t in range(t0 + 1, deadline + 1):
             if t - t0 >= best:
                 break  # every later arrival costs at least its cycles
-            np.minimum(inner, cost[:-2, 1:-1], out=low)
-            np.minimum(low, cost[2:, 1:-1], out=low)
-            np.minimum(low, cost[1:-1, :-2], out=low)
-            np.minimum(low, cost[1:-1, 2:], out=low)
+            np.minimum(cur[lo:hi], cur[lo - 1 : hi - 1], out=low)
+            np.minimum(low, cur[lo + 1 : hi + 1], out=low)
+            np.minimum(low, cur[lo - hp : hi - hp], out=low)
+            np.minimum(low, cur[lo + hp : hi + hp], out=low)
             spent += _W_DP + w * h // _CELLS_DP
-            step = fixed if fixed is not None else (
-                1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty)
-            if low[sx, sy] < big and col[min(t, last)]:
-                total = int(low[sx, sy]) + 1 + int(zs[t] * penalty + park[t])
+            step = fixed if fixed is not None else _run(
+                1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty, lo, hi, 1)
+            if low[ks] < big and col[min(t, last)]:
+                total = int(low[ks]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
                     best, best_t = total, t
-            ok = low < big
-            ok &= through
-            if res.routes:  # without reservations (the squeeze's) nothing more is closed
-                ok &= res.allowed_mask(d, t)
-            if not ok.any():
+            # low + step where open and reached, else big (a finite cost stays far below big,
+            # so the clip leaves it alone).
+            new = pool.take()
+            new[:lo] = big
+            new[hi:] = big
+            run = new[lo:hi]
+            np.add(low, step, out=run)
+            np.minimum(run, big, out=run)
+            np.copyto(run, big, where=closed.at(t))
+            if run.min() >= big:
                 break
-            new = np.where(ok, low + step, big)
-            inner[...] = new
-            layers.append(new)
+            cur = new
+            layers.append(new.reshape(w + 2, hp)[1:-1, 1:-1])
         if best_t is None:
             return None
         spent += _W_BACK * (best_t - t0)
         return _cost_back(res, layers[: best_t - t0], goal.cell, soft_zone, penalty, t0)
     finally:
+        if pool is not None:
+            pool.close()
         if stats is not None:
             stats.sweep_units += spent
+
+
+def _run(a: np.ndarray, lo: int, hi: int, border) -> np.ndarray:
+    """The cells ``lo..hi-1`` of ``a[..., x, y]`` padded by one cell of ``border`` and
+    flattened (the layout of :func:`cheapest_route`'s sweeps)."""
+    w, h = a.shape[-2:]
+    out = np.full(a.shape[:-2] + (w + 2, h + 2), border, dtype=a.dtype)
+    out[..., 1:-1, 1:-1] = a
+    return out.reshape(a.shape[:-2] + (-1,))[..., lo:hi]
+
+
+class _Closed:
+    """``at(t)``: the cells droplet ``d`` may not enter at cycle ``t`` (closed by the
+    reservations, off ``through`` or on the border), in :func:`_run`'s layout, written into
+    one buffer (read it before the next call)."""
+
+    def __init__(self, res: Reservations, d: int, through: np.ndarray, lo: int, hi: int):
+        self.res, self.d, self.lo, self.hi = res, d, lo, hi
+        w, h = through.shape
+        self.off = _run(~through, lo, hi, True)
+        # Without reservations (the squeeze's) nothing more is closed.
+        self.fixed = not res.routes
+        self.buf = np.ones((w + 2) * (h + 2), dtype=bool)
+        self.inner = self.buf.reshape(w + 2, h + 2)[1:-1, 1:-1]
+        self.run = self.buf[lo:hi]
+
+    def at(self, t: int) -> np.ndarray:
+        """The closed cells at cycle ``t`` (read only, valid until the next call)."""
+        if self.fixed:
+            return self.off
+        self.res.closed_into(self.d, t, self.inner)
+        np.logical_or(self.run, self.off, out=self.run)
+        return self.run
+
+
+_POOL = threading.local()
+"""Per thread: cost layers kept between :func:`cheapest_route` calls (fresh arrays of a big
+chip's size cost more in page faults than the sweep that fills them)."""
+_POOL_BYTES = 64 << 20
+"""At most this many bytes of layers kept."""
+
+
+class _Layers:
+    """The cost layers of one :func:`cheapest_route` call: flat padded arrays of ``size``
+    int32, the first ones taken from the thread's pool."""
+
+    def __init__(self, size: int):
+        pool = getattr(_POOL, "layers", None)
+        if getattr(_POOL, "busy", False):
+            pool = None  # a nested call (none today) gets fresh arrays
+        elif pool is None or pool[0] != size:
+            pool = _POOL.layers = (size, [])
+        self.size = size
+        self.pool = None if pool is None else pool[1]
+        self.keep = _POOL_BYTES // (4 * size)
+        self.used = 0
+        if self.pool is not None:
+            _POOL.busy = True
+
+    def take(self) -> np.ndarray:
+        """A layer to fill (its old contents are garbage)."""
+        pool, k = self.pool, self.used
+        self.used += 1
+        if pool is None:
+            return np.empty(self.size, dtype=np.int32)
+        if k < len(pool):
+            return pool[k]
+        arr = np.empty(self.size, dtype=np.int32)
+        if len(pool) < self.keep:
+            pool.append(arr)
+        return arr
+
+    def close(self) -> None:
+        """The call is over: its layers may be reused."""
+        if self.pool is not None:
+            _POOL.busy = False
+            self.pool = None
 
 
 def _cost_back(
