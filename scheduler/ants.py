@@ -535,9 +535,19 @@ class _Colony:
         """The window's last cycle; :meth:`AntRouter._window` cuts it to the earliest arrival."""
         self.start = self.flat(start)
         cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
-        allowed = res.allowed_at(d, cycles)  # exemptions included
         n = bound - t0 + 1
-        self.open = _pad(allowed & free[None], False).reshape(n, -1)
+        if smask is None and bound < res.cycles:
+            # The common case built in place: the window's masks written straight into the
+            # padded table (a big chip's temporaries cost more than the sweeps using them).
+            opened = np.zeros((n, w + 2, h + 2), dtype=bool)
+            inner = opened[:, 1:-1, 1:-1]
+            res.allowed_into(d, t0, bound + 1, inner)  # exemptions included
+            allowed = None
+            inner &= free[None]
+            self.open = opened.reshape(n, -1)
+        else:
+            allowed = res.allowed_at(d, cycles)  # exemptions included
+            self.open = _pad(allowed & free[None], False).reshape(n, -1)
         router.stats.cells += self.open.size
         if smask is None:
             self.block_open = self.inside = None
@@ -550,7 +560,8 @@ class _Colony:
         if goal.follow is None:
             sx, sy = goal.cell
             if not goal.park:
-                self.goal_open = allowed[:, sx, sy].copy()
+                self.goal_open = (allowed[:, sx, sy].copy() if allowed is not None
+                                  else res.allowed_column(d, goal.cell)[cycles])
             else:
                 self.goal_open = res.park_column(d, goal.cell)[cycles]
             self.target = np.full(n, self.sink, dtype=np.int64)

@@ -469,6 +469,18 @@ class Reservations:
             return self.zone[cycles] == 0
         return self._cached(d)[cycles].copy()
 
+    def allowed_into(self, d: int, first: int, stop: int, out: np.ndarray) -> None:
+        """Write ``allowed_masks(d)[first:stop]`` into ``out`` (``stop`` at most
+        :attr:`cycles`) without building the masks of every cycle for a droplet with no
+        net-mate or waste partner."""
+        self._unreserved(d)
+        if stop > self.cycles:
+            raise ValueError(f"cycles up to {stop} asked, {self.cycles} held")
+        if not self._has_mates(d):
+            np.equal(self.zone[first:stop], 0, out=out)
+        else:
+            np.copyto(out, self._cached(d)[first:stop])
+
     def closed_into(self, d: int, t: int, out: np.ndarray) -> None:
         """Write into ``out[x, y]`` whether droplet ``d`` may NOT be at ``(x, y)`` at cycle
         ``t`` (:meth:`allowed_mask` negated, blockages ignored) without a new array."""

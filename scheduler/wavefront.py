@@ -245,7 +245,7 @@ def cheapest_route(
         fixed = _run(1 + soft_zone[0].astype(np.int32) * penalty, lo, hi, 1) if zlast == 0 \
             else None
         low = np.empty(hi - lo, dtype=np.int32)
-        closed = _Closed(res, d, through, lo, hi)
+        closed = _Closed(res, d, through, lo, hi, big)
         for t in range(t0 + 1, deadline + 1):
             if t - t0 >= best:
                 break  # every later arrival costs at least its cycles
@@ -262,13 +262,13 @@ def cheapest_route(
                     best, best_t = total, t
             # low + step where open and reached, else big (a finite cost stays far below big,
             # so the clip leaves it alone).
+            np.maximum(low, closed.at(t), out=low)
             new = pool.take()
             new[:lo] = big
             new[hi:] = big
             run = new[lo:hi]
             np.add(low, step, out=run)
             np.minimum(run, big, out=run)
-            np.copyto(run, big, where=closed.at(t))
             if run.min() >= big:
                 break
             cur = new
@@ -294,12 +294,14 @@ def _run(a: np.ndarray, lo: int, hi: int, border) -> np.ndarray:
 
 
 class _Closed:
-    """``at(t)``: the cells droplet ``d`` may not enter at cycle ``t`` (closed by the
-    reservations, off ``through`` or on the border), in :func:`_run`'s layout, written into
-    one buffer (read it before the next call)."""
+    """``at(t)``: ``big`` on the cells droplet ``d`` may not enter at cycle ``t`` (closed by
+    the reservations, off ``through`` or on the border), 0 elsewhere, int32 in
+    :func:`_run`'s layout, written into one buffer (read it before the next call). A
+    ``maximum`` with it closes the cells: a masked copy is several times slower."""
 
-    def __init__(self, res: Reservations, d: int, through: np.ndarray, lo: int, hi: int):
-        self.res, self.d, self.lo, self.hi = res, d, lo, hi
+    def __init__(self, res: Reservations, d: int, through: np.ndarray, lo: int, hi: int,
+                 big: np.int32):
+        self.res, self.d, self.big = res, d, big
         w, h = through.shape
         self.off = _run(~through, lo, hi, True)
         # Without reservations (the squeeze's) nothing more is closed.
@@ -307,14 +309,15 @@ class _Closed:
         self.buf = np.ones((w + 2) * (h + 2), dtype=bool)
         self.inner = self.buf.reshape(w + 2, h + 2)[1:-1, 1:-1]
         self.run = self.buf[lo:hi]
+        self.out = np.multiply(self.off, big, dtype=np.int32)
 
     def at(self, t: int) -> np.ndarray:
         """The closed cells at cycle ``t`` (read only, valid until the next call)."""
-        if self.fixed:
-            return self.off
-        self.res.closed_into(self.d, t, self.inner)
-        np.logical_or(self.run, self.off, out=self.run)
-        return self.run
+        if not self.fixed:
+            self.res.closed_into(self.d, t, self.inner)
+            np.logical_or(self.run, self.off, out=self.run)
+            np.multiply(self.run, self.big, out=self.out)
+        return self.out
 
 
 _POOL = threading.local()
