@@ -262,15 +262,16 @@ def cheapest_route(
                     best, best_t = total, t
             # low + step where open and reached, else big (a finite cost stays far below big,
             # so the clip leaves it alone).
+            # Computed in ``low`` (in cache), then copied once into the kept layer.
             np.maximum(low, closed.at(t), out=low)
+            np.add(low, step, out=low)
+            np.minimum(low, big, out=low)
+            if low.min() >= big:
+                break
             new = pool.take()
             new[:lo] = big
             new[hi:] = big
-            run = new[lo:hi]
-            np.add(low, step, out=run)
-            np.minimum(run, big, out=run)
-            if run.min() >= big:
-                break
+            new[lo:hi] = low
             cur = new
             layers.append(new.reshape(w + 2, hp)[1:-1, 1:-1])
         if best_t is None:
@@ -316,7 +317,9 @@ class _Closed:
         if not self.fixed:
             self.res.closed_into(self.d, t, self.inner)
             np.logical_or(self.run, self.off, out=self.run)
-            np.multiply(self.run, self.big, out=self.out)
+            # 0/1 to 0/big in two same-type passes (a bool times int32 pass is slower).
+            np.copyto(self.out, self.run.view(np.uint8), casting="unsafe")
+            np.multiply(self.out, self.big, out=self.out)
         return self.out
 
 
