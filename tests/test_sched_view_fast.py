@@ -1,0 +1,120 @@
+"""The fast paths of the view and reservations against plain references.
+
+The numpy BFS against a plain breadth-first search over Python lists (the implementation it
+replaced), the used-cell counts kept by reserve/release against the cells recomputed from the
+routes, and the windowed mask readers (``allowed_at``, ``allowed_into``, ``closed_into``)
+against slices of ``allowed_masks``, net-mates and waste partners included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dmfb.model import WASTE, Net, Problem, Rect, Subproblem
+from scheduler.view import Reservations, TimeExpandedView
+
+
+def _plain_bfs(w: int, h: int, free: list, inblock: list | None, target: int) -> list[int]:
+    """Breadth-first search from ``target`` one cell at a time (moves into ``inblock`` from
+    outside illegal)."""
+    dist = [-1] * (w * h)
+    if not free[target]:
+        return dist
+    dist[target] = 0
+    frontier = [target]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            x, y = divmod(v, h)
+            for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+                if not (0 <= nx < w and 0 <= ny < h):
+                    continue
+                u = nx * h + ny
+                if dist[u] >= 0 or not free[u]:
+                    continue
+                if inblock is not None and inblock[v] and not inblock[u]:
+                    continue
+                dist[u] = dist[v] + 1
+                nxt.append(u)
+        frontier = nxt
+    return dist
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6))
+def test_bfs_matches_plain_search(seed):
+    rng = np.random.default_rng(seed)
+    w, h = int(rng.integers(1, 14)), int(rng.integers(1, 14))
+    sub = Subproblem(1, (), (Net("a", ((0, 0),), (w - 1, h - 1)),))
+    view = TimeExpandedView(Problem("p", w, h, (sub,), 20), sub)
+    free = (rng.random(w * h) > rng.random() * 0.6).tolist()
+    inblock = None
+    if rng.random() < 0.5:
+        m = np.zeros((w, h), dtype=bool)
+        x, y = int(rng.integers(w)), int(rng.integers(h))
+        m[x : x + int(rng.integers(1, 4)), y : y + int(rng.integers(1, 4))] = True
+        inblock = m.reshape(-1).tolist()
+    target = int(rng.integers(w * h))
+    want = _plain_bfs(w, h, free, inblock, target)
+    assert view.bfs(free, inblock, target) == want
+    # Arrays in, and the shared table's answer the second time: the same list.
+    assert view.bfs(np.array(free), None if inblock is None else np.array(inblock), target) == want
+
+
+def _mixed_view() -> TimeExpandedView:
+    """Plain nets, one 3-pin net and two nets bound for one waste reservoir."""
+    nets = (
+        Net("a", ((0, 0),), (6, 0)),
+        Net("m", ((0, 6), (3, 8)), (6, 6)),
+        Net("w1", ((8, 2),), (8, 8), sink_name=WASTE),
+        Net("w2", ((2, 3),), (8, 8), sink_name=WASTE),
+    )
+    sub = Subproblem(1, (Rect(3, 3, 4, 4),), nets)
+    return TimeExpandedView(Problem("mixed", 9, 9, (sub,), 30), sub)
+
+
+def _walk(view: TimeExpandedView, d: int, rng: np.random.Generator, n: int) -> list:
+    """A random legal-looking walk of ``n`` cells from droplet ``d``'s source (off blocks)."""
+    route = [view.droplets[d].source]
+    for _ in range(n - 1):
+        x, y = route[-1]
+        opts = [(x + dx, y + dy) for dx, dy in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
+                if view.in_array((x + dx, y + dy)) and not view.blocked[x + dx, y + dy]]
+        route.append(opts[int(rng.integers(len(opts)))])
+    return route
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10**6))
+def test_used_cells_and_window_masks(seed):
+    rng = np.random.default_rng(seed)
+    view = _mixed_view()
+    res = Reservations(view)
+    routes: dict[int, list] = {}
+    for _ in range(12):
+        d = int(rng.integers(len(view.droplets)))
+        if d in routes:
+            res.release(d)
+            del routes[d]
+        else:
+            r = _walk(view, d, rng, int(rng.integers(1, 12)))
+            res.reserve(d, r)
+            routes[d] = r
+        assert res.used_cells() == {c for r in routes.values() if len(r) > 1 for c in r}
+        for q in range(len(view.droplets)):
+            if q in routes:
+                continue
+            masks = res.allowed_masks(q)
+            n = res.cycles
+            idx = np.minimum(np.arange(0, n + 3), n - 1)
+            assert np.array_equal(res.allowed_at(q, idx), masks[idx])
+            a, b = sorted(int(v) for v in rng.integers(0, n + 1, 2))
+            out = np.zeros((b - a, view.width, view.height), dtype=bool)
+            res.allowed_into(q, a, b, out)
+            assert np.array_equal(out, masks[a:b])
+            t = int(rng.integers(0, n + 3))
+            closed = np.zeros((view.width, view.height), dtype=bool)
+            res.closed_into(q, t, closed)
+            assert np.array_equal(closed, ~res.allowed_mask(q, t))
