@@ -667,7 +667,8 @@ class _Colony:
         def unpack(rows: list[int]) -> np.ndarray:
             raw = b"".join(r.to_bytes(nbytes, "little") for r in rows)
             flat = np.frombuffer(raw, dtype=np.uint8).reshape(steps, nbytes)
-            return np.unpackbits(flat, axis=1, count=n, bitorder="little").astype(bool)
+            # 0/1 bytes read as bools: no copy of a table of steps x cells.
+            return np.unpackbits(flat, axis=1, count=n, bitorder="little").view(bool)
 
         opens = ints(self.open)
         blocks = None if self.inside is None else ints(self.block_open)
