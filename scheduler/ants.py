@@ -66,7 +66,7 @@ import numpy as np
 from aco.heuristics import TURN_MODES, direction_term, path_score, turning_term
 from dmfb.model import Cell
 from scheduler.base import Goal
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import Reservations, TimeExpandedView, cells_array
 
 # Move k: 0 stall, then E, W, N, S in chip coordinates (y grows upwards), as view.STEPS.
 _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
@@ -499,7 +499,7 @@ def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
     """Flat padded mask of the cells that do not count as new: reserved routes' cells, pins."""
     known = np.zeros((view.width + 2, view.height + 2), dtype=bool)
     for r in res.routes.values():
-        xy = np.asarray(r, dtype=np.int64).reshape(-1, 2) + 1
+        xy = cells_array(r) + 1
         known[xy[:, 0], xy[:, 1]] = True
     for dr in view.droplets:
         known[dr.source[0] + 1, dr.source[1] + 1] = True

@@ -26,6 +26,7 @@ The fluidic rules enforced (the validator checks them independently):
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import chain
 
 import numpy as np
 
@@ -250,12 +251,19 @@ def _near(a: Cell, b: Cell) -> bool:
     return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
 
 
+def cells_array(route: Sequence[Cell]) -> np.ndarray:
+    """``route`` as an ``(L, 2)`` int64 array (twice as fast as ``np.asarray`` on a list of
+    tuples)."""
+    flat = np.fromiter(chain.from_iterable(route), dtype=np.int64, count=2 * len(route))
+    return flat.reshape(-1, 2)
+
+
 def positions(routes: dict[int, list[Cell]], n: int) -> np.ndarray:
     """``pos[d, t]``: droplet ``d``'s cell at cycles ``0..n-1`` (parked after arrival; droplets
     ``0..len(routes)-1``, each route at most ``n`` cells)."""
     out = np.empty((len(routes), n, 2), dtype=np.int64)
     for d, r in routes.items():
-        a = np.asarray(r, dtype=np.int64).reshape(-1, 2)
+        a = cells_array(r)
         out[d, : len(a)] = a
         out[d, len(a):] = a[-1]
     return out
