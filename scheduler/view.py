@@ -489,15 +489,16 @@ class Reservations:
         else:
             np.copyto(out, self._cached(d)[first:stop])
 
-    def closed_into(self, d: int, t: int, out: np.ndarray) -> None:
-        """Write into ``out[x, y]`` whether droplet ``d`` may NOT be at ``(x, y)`` at cycle
-        ``t`` (:meth:`allowed_mask` negated, blockages ignored) without a new array."""
+    def closed_into(self, d: int, t: int, out: np.ndarray, rows: slice = slice(None)) -> None:
+        """Write into ``out`` whether droplet ``d`` may NOT be at ``(x, y)`` at cycle ``t``
+        (:meth:`allowed_mask` negated, blockages ignored) for the rows ``x`` in ``rows``,
+        without a new array."""
         self._unreserved(d)
         t = min(t, self.cycles - 1)
         if not self._has_mates(d):
-            np.not_equal(self.zone[t], 0, out=out)
+            np.not_equal(self.zone[t, rows], 0, out=out)
         else:
-            np.logical_not(self._cached(d)[t], out=out)
+            np.logical_not(self._cached(d)[t, rows], out=out)
 
     def park_masks(self, d: int) -> np.ndarray:
         """``park[t, x, y]``: droplet ``d`` may be at ``(x, y)`` from cycle ``t`` on for good."""

@@ -249,29 +249,34 @@ def cheapest_route(
         for t in range(t0 + 1, deadline + 1):
             if t - t0 >= best:
                 break  # every later arrival costs at least its cycles
-            np.minimum(cur[lo:hi], cur[lo - 1 : hi - 1], out=low)
-            np.minimum(low, cur[lo + 1 : hi + 1], out=low)
-            np.minimum(low, cur[lo - hp : hi - hp], out=low)
-            np.minimum(low, cur[lo + hp : hi + hp], out=low)
+            # Only the rows within t - t0 moves of the start can be reached: the sweep runs
+            # over them (every other cell of the layer is big, as the full sweep leaves it).
+            xa, xb = max(0, x0 - (t - t0)), min(w - 1, x0 + (t - t0))
+            a, b = (xa + 1) * hp + 1, (xb + 1) * hp + h + 1
+            win = low[a - lo : b - lo]
+            np.minimum(cur[a:b], cur[a - 1 : b - 1], out=win)
+            np.minimum(win, cur[a + 1 : b + 1], out=win)
+            np.minimum(win, cur[a - hp : b - hp], out=win)
+            np.minimum(win, cur[a + hp : b + hp], out=win)
             spent += _W_DP + w * h // _CELLS_DP
             step = fixed if fixed is not None else _run(
                 1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty, lo, hi, 1)
-            if low[ks] < big and col[min(t, last)]:
+            if xa <= sx <= xb and low[ks] < big and col[min(t, last)]:
                 total = int(low[ks]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
                     best, best_t = total, t
             # low + step where open and reached, else big (a finite cost stays far below big,
             # so the clip leaves it alone).
             # Computed in ``low`` (in cache), then copied once into the kept layer.
-            np.maximum(low, closed.at(t), out=low)
-            np.add(low, step, out=low)
-            np.minimum(low, big, out=low)
-            if low.min() >= big:
+            np.maximum(win, closed.at(t, xa, xb), out=win)
+            np.add(win, step[a - lo : b - lo], out=win)
+            np.minimum(win, big, out=win)
+            if win.min() >= big:
                 break
             new = pool.take()
-            new[:lo] = big
-            new[hi:] = big
-            new[lo:hi] = low
+            new[:a] = big
+            new[b:] = big
+            new[a:b] = win
             cur = new
             layers.append(new.reshape(w + 2, hp)[1:-1, 1:-1])
         if best_t is None:
@@ -312,15 +317,21 @@ class _Closed:
         self.run = self.buf[lo:hi]
         self.out = np.multiply(self.off, big, dtype=np.int32)
 
-    def at(self, t: int) -> np.ndarray:
-        """The closed cells at cycle ``t`` (read only, valid until the next call)."""
-        if not self.fixed:
-            self.res.closed_into(self.d, t, self.inner)
-            np.logical_or(self.run, self.off, out=self.run)
-            # 0/1 to 0/big in two same-type passes (a bool times int32 pass is slower).
-            np.copyto(self.out, self.run.view(np.uint8), casting="unsafe")
-            np.multiply(self.out, self.big, out=self.out)
-        return self.out
+    def at(self, t: int, xa: int, xb: int) -> np.ndarray:
+        """The closed cells at cycle ``t`` on rows ``xa..xb`` (their part of the run; read
+        only, valid until the next call)."""
+        h = self.inner.shape[1]
+        # The run's part: flat (xa + 1) * (h + 2) + 1 ... (xb + 1) * (h + 2) + h, less lo.
+        a, b = xa * (h + 2), xb * (h + 2) + h
+        if self.fixed:
+            return self.out[a:b]
+        self.res.closed_into(self.d, t, self.inner[xa : xb + 1], slice(xa, xb + 1))
+        run, out = self.run[a:b], self.out[a:b]
+        np.logical_or(run, self.off[a:b], out=run)
+        # 0/1 to 0/big in two same-type passes (a bool times int32 pass is slower).
+        np.copyto(out, run.view(np.uint8), casting="unsafe")
+        np.multiply(out, self.big, out=out)
+        return out
 
 
 _POOL = threading.local()
