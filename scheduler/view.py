@@ -361,7 +361,10 @@ class Reservations:
             # A droplet held at its source (the scheduler's waiting droplets): one slice.
             x, y = route[0]
             stop = None if park else 2
-            self.zone[:stop, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
+            # In place on the view: ``zone[...] += sign`` would also copy the slice back onto
+            # itself (measured 15x slower on a 192 x 192 chip's 1538 cycles).
+            box = self.zone[:stop, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)]
+            box += sign
             return
         # A reserved route's points are kept for its release (they do not depend on the
         # number of cycles held, which is always past the route's end).
@@ -374,7 +377,8 @@ class Reservations:
         self.zone.reshape(-1)[idx] += sign
         if sink is not None:
             x, y = sink
-            self.zone[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)] += sign
+            box = self.zone[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)]
+            box += sign  # in place on the view (see above)
 
     def _cover(
         self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None
