@@ -66,7 +66,7 @@ import numpy as np
 from aco.heuristics import TURN_MODES, direction_term, path_score, turning_term
 from dmfb.model import Cell
 from scheduler.base import Goal
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import Reservations, TimeExpandedView, cells_array
 
 # Move k: 0 stall, then E, W, N, S in chip coordinates (y grows upwards), as view.STEPS.
 _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
@@ -276,7 +276,7 @@ class AntRouter:
         if dist is None:
             if len(self._dist_cache) > 512:
                 self._dist_cache.clear()
-            ok = free.reshape(-1).tolist()
+            ok = free.reshape(-1).copy()
             ok[cell[0] * view.height + cell[1]] = True  # a merge cell may lie in a module
             flat = np.array(view.bfs(ok, None, cell[0] * view.height + cell[1]), dtype=float)
             dist = np.where(flat < 0, _INF, flat).reshape(free.shape)
@@ -499,7 +499,7 @@ def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
     """Flat padded mask of the cells that do not count as new: reserved routes' cells, pins."""
     known = np.zeros((view.width + 2, view.height + 2), dtype=bool)
     for r in res.routes.values():
-        xy = np.asarray(r, dtype=np.int64).reshape(-1, 2) + 1
+        xy = cells_array(r) + 1
         known[xy[:, 0], xy[:, 1]] = True
     for dr in view.droplets:
         known[dr.source[0] + 1, dr.source[1] + 1] = True
@@ -535,9 +535,19 @@ class _Colony:
         """The window's last cycle; :meth:`AntRouter._window` cuts it to the earliest arrival."""
         self.start = self.flat(start)
         cycles = np.minimum(np.arange(t0, bound + 1), res.cycles - 1)
-        allowed = res.allowed_masks(d)[cycles]  # cached by the reservations, exemptions included
         n = bound - t0 + 1
-        self.open = _pad(allowed & free[None], False).reshape(n, -1)
+        if smask is None and bound < res.cycles:
+            # The common case built in place: the window's masks written straight into the
+            # padded table (a big chip's temporaries cost more than the sweeps using them).
+            opened = np.zeros((n, w + 2, h + 2), dtype=bool)
+            inner = opened[:, 1:-1, 1:-1]
+            res.allowed_into(d, t0, bound + 1, inner)  # exemptions included
+            allowed = None
+            inner &= free[None]
+            self.open = opened.reshape(n, -1)
+        else:
+            allowed = res.allowed_at(d, cycles)  # exemptions included
+            self.open = _pad(allowed & free[None], False).reshape(n, -1)
         router.stats.cells += self.open.size
         if smask is None:
             self.block_open = self.inside = None
@@ -550,7 +560,8 @@ class _Colony:
         if goal.follow is None:
             sx, sy = goal.cell
             if not goal.park:
-                self.goal_open = allowed[:, sx, sy].copy()
+                self.goal_open = (allowed[:, sx, sy].copy() if allowed is not None
+                                  else res.allowed_column(d, goal.cell)[cycles])
             else:
                 self.goal_open = res.park_column(d, goal.cell)[cycles]
             self.target = np.full(n, self.sink, dtype=np.int64)
@@ -656,7 +667,8 @@ class _Colony:
         def unpack(rows: list[int]) -> np.ndarray:
             raw = b"".join(r.to_bytes(nbytes, "little") for r in rows)
             flat = np.frombuffer(raw, dtype=np.uint8).reshape(steps, nbytes)
-            return np.unpackbits(flat, axis=1, count=n, bitorder="little").astype(bool)
+            # 0/1 bytes read as bools: no copy of a table of steps x cells.
+            return np.unpackbits(flat, axis=1, count=n, bitorder="little").view(bool)
 
         opens = ints(self.open)
         blocks = None if self.inside is None else ints(self.block_open)
