@@ -457,7 +457,10 @@ class LNSSolver:
         got: Routes = {}
         ok = True
         for u in order:
-            placed = self._repairer.route_unit(view, res, u, cap, budget)
+            # The round charges ``res``'s updates itself, so the router's work counts once
+            # (with the scheduler's factor 2 as well, the repairs' CPU was 0.53-0.57 of their
+            # charge on 24_24_1, 24_24_5, 32_32_4 and 32_32_6).
+            placed = self._repairer.route_unit(view, res, u, cap, budget, bookkeeping=1)
             if placed is None:
                 ok = False
                 break

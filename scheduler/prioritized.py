@@ -259,6 +259,7 @@ class PrioritizedScheduler:
         self.improve_tries = improve_tries
         self.stats: dict[str, int] = {}
         self._budget = Budget(0.0)
+        self._bookkeeping: float = BOOKKEEPING
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style); ``router`` is the router object."""
@@ -290,7 +291,7 @@ class PrioritizedScheduler:
         try:
             return self.router(view, res, d, start, t0, goal, deadline)
         finally:
-            self._budget.charge(BOOKKEEPING * (self.router.work - w0))
+            self._budget.charge(self._bookkeeping * (self.router.work - w0))
 
     def _route_unit(
         self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int,
@@ -363,15 +364,19 @@ class PrioritizedScheduler:
             self._budget.charge(stats.units())
 
     def route_unit(
-        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int, budget: Budget
+        self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int, budget: Budget,
+        bookkeeping: float = BOOKKEEPING,
     ) -> dict[int, list[Cell]] | None:
         """Route net ``u`` around what ``res`` holds and reserve it (None: no route by
-        ``deadline``, ``res`` unchanged but for the holds), charging ``budget``."""
-        saved, self._budget = self._budget, budget
+        ``deadline``, ``res`` unchanged but for the holds), charging ``budget``
+        ``bookkeeping`` times the router's work (a caller that charges ``res.work`` itself
+        passes 1)."""
+        saved = self._budget, self._bookkeeping
+        self._budget, self._bookkeeping = budget, bookkeeping
         try:
             return self._route_unit(view, res, u, deadline)
         finally:
-            self._budget = saved
+            self._budget, self._bookkeeping = saved
 
     # -- the repair loop --------------------------------------------------------------------
 
