@@ -44,14 +44,14 @@ from scheduler.api import route  # noqa: E402
 from scheduler.astar import AStarRouter, SearchStats, astar  # noqa: E402
 from scheduler.base import Goal  # noqa: E402
 from scheduler.budget import OutOfBudget  # noqa: E402
-from scheduler.lns import LNSSolver, _positions  # noqa: E402
+from scheduler.lns import LNSSolver  # noqa: E402
 from scheduler.prioritized import BOOKKEEPING, PrioritizedScheduler, units_of  # noqa: E402
-from scheduler.view import Reservations  # noqa: E402
+from scheduler.view import Reservations, positions  # noqa: E402
 
 
 def conflicting_pairs(routes: dict, n: int) -> np.ndarray:
     """``conf[i, j]``: droplets i and j break the static or dynamic rule at a cycle < n."""
-    pos = _positions(routes, n)
+    pos = positions(routes, n)
     conf = np.zeros((len(routes), len(routes)), dtype=bool)
     for off in (-1, 0, 1):
         a = pos[:, max(0, -off): n - max(0, off)]
@@ -106,7 +106,7 @@ class ConflictLNS(LNSSolver):
                 mates = [int(m) for m in rng.permutation(np.flatnonzero(conf[a]))]
                 free = [a] + mates[: self.size - 1]
                 if len(free) < self.size:
-                    pos = _positions(cur, target + 1)
+                    pos = positions(cur, target + 1)
                     near = np.abs(pos - pos[a][None]).max(axis=2).min(axis=1)
                     for j in np.argsort(near + rng.random(n) * 0.5, kind="stable"):
                         if len(free) >= self.size:

@@ -4,7 +4,8 @@ For each assay and router the default solver (``scheduler.make_solver(router, se
 routes every subproblem; each solution is checked by the independent validator, its latest
 arrival against its lower bound and against CP-SAT's T (``benchmarks/results/cpsat_optimum.json``),
 and its used cells (distinct cells of all routes, the sources and sinks aside) against the
-fewest cells CP-SAT found at that T (proven fewest only where its record says ``optimal``).
+fewest cells CP-SAT found at that T (proven fewest only where its record says ``optimal``),
+both summed over the subproblems with a CP-SAT record (all 168 of the four assays').
 ``--polish 0`` gives the routes before the cell polish (the search stops at the bound).
 
 Usage::
@@ -51,11 +52,12 @@ def measure(name: str, router: str, seed: int, polish: int | None) -> dict:
             out["invalid"] += 1
             continue
         cells = subproblem_metrics(sol, sub).used_cells
-        out["cells"] += cells
         out["per_sub"].append(cells)
         out["T"] += sol.latest_arrival
         out["at_bound"] += sol.latest_arrival == sol.bound
         if k < len(ref) and ref[k].get("cells") is not None:
+            # Only subproblems with a CP-SAT record count, so the two sums compare alike.
+            out["cells"] += cells
             out["cp_cells"] += ref[k]["cells"]
             out["cp_T"] += ref[k]["T"]
             out["at_cp_T"] += sol.latest_arrival == ref[k]["T"]
