@@ -65,6 +65,15 @@ def _check(p, sub, before, after, res):
     assert latest[1] < latest[0] or _cells(sub, after) <= _cells(sub, before)
     assert latest[1] <= latest[0]
     assert res.routes == after
+    # Nothing else drifted: the zones, park flags and used cells of reservations built afresh
+    # from the returned routes.
+    fresh = Reservations(res.view)
+    for d, r in after.items():
+        fresh.reserve(d, r, park=res.parked[d])
+    n = min(res.cycles, fresh.cycles)
+    assert np.array_equal(res.zone[:n], fresh.zone[:n])
+    assert res.parked == fresh.parked
+    assert res.used_cells() == fresh.used_cells()
 
 
 # Subproblems of in-vitro_1 with 3-pin nets (1, 2, 5), nets bound for waste (6, 9).

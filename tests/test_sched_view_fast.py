@@ -118,3 +118,9 @@ def test_used_cells_and_window_masks(seed):
             closed = np.zeros((view.width, view.height), dtype=bool)
             res.closed_into(q, t, closed)
             assert np.array_equal(closed, ~res.allowed_mask(q, t))
+            # A row range into a strided view of a padded buffer, as the sweeps write it.
+            xa, xb = sorted(int(v) for v in rng.integers(0, view.width + 1, 2))
+            pad = np.ones((view.width + 2, view.height + 2), dtype=bool)
+            res.closed_into(q, t, pad[1 + xa : 1 + xb, 1:-1], slice(xa, xb))
+            assert np.array_equal(pad[1 + xa : 1 + xb, 1:-1], ~res.allowed_mask(q, t)[xa:xb])
+            assert pad[0].all() and pad[-1].all() and pad[:, 0].all() and pad[:, -1].all()
