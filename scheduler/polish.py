@@ -11,8 +11,8 @@ on a cell no route uses costs :data:`CELL_PENALTY` cycles more (the soft zones o
 2. then a net and the one or two nets whose routes come closest to it in space-time, in a
    random order, until ``patience`` x nets such moves in a row gained nothing.
 
-Every net takes part, 3-pin nets included: one droplet goes first (in the passes, the
-farther one, then the other; in the moves, either at random; one that starts on the sink
+Every net takes part, 3-pin nets included: one droplet goes first (in the passes both ways
+round, the farther one first; in the moves either, at random; one that starts on the sink
 only waits there), the other over as few new cells as it can with its mate's cells free, and
 where it meets its mate on the way it rides along from there (a merge). A new cell that a
 droplet still to be re-routed in the same move could pass by the latest arrival costs
@@ -93,6 +93,7 @@ class _Polish:
         self.latest = max(len(r) - 1 for r in routes.values())
         self.pins = pins_of(view)
         self.seen = res.work
+        self._pos, self._pos_of = None, None  # positions of the routes they were taken of
         # reach[d]: the cells droplet d could pass by the latest arrival (Manhattan).
         xs, ys = np.ogrid[: view.width, : view.height]
         self.reach = [
@@ -219,17 +220,17 @@ class _Polish:
 
     def near(self, u: Unit, k: int) -> list[Unit]:
         """Net ``u`` and the ``k`` nets whose routes come closest to it (ties at random)."""
-        pos = positions(self.routes, self.latest + 1)
+        if self._pos_of is not self.routes:  # the routes changed since the last positions
+            self._pos = positions(self.routes, self.latest + 1)
+            self._pos_of = self.routes
+        pos = self._pos
         mine = pos[list(u.droplets)]  # (m, T, 2)
-        gaps = []
-        for v in self.units:
-            if v is u:
-                continue
-            theirs = pos[list(v.droplets)]
-            gap = np.abs(mine[:, None] - theirs[None]).max(axis=3).min()
-            gaps.append(float(gap) + float(self.rng.random()))
-        order = np.argsort(gaps, kind="stable")[:k]
+        # Per droplet, its closest approach (Chebyshev, at one cycle) to any of u's droplets.
+        close = np.abs(mine[:, None] - pos[None]).max(axis=3).min(axis=(0, 2))
         others = [v for v in self.units if v is not u]
+        gaps = np.array([close[list(v.droplets)].min() for v in others], dtype=float)
+        gaps += self.rng.random(len(others))
+        order = np.argsort(gaps, kind="stable")[:k]
         return [u] + [others[i] for i in order]
 
     def run(self, patience: int) -> bool:

@@ -43,8 +43,10 @@ _BFS_CACHE: dict[tuple, list[int]] = {}
 """Distance maps by (width, height, free cells, start module, target): see
 :meth:`TimeExpandedView.bfs`."""
 _BFS_CACHE_CELLS = 12_000_000
-"""Map cells kept before the table starts again (324 maps of 192 x 192; the views hold most
-of them anyway)."""
+"""Map cells kept before the table starts again (324 maps of 192 x 192, about 250 MB as
+Python lists; the views hold most of them anyway)."""
+_BFS_CACHED = 0
+"""Map cells the table holds now."""
 
 _NEIGHBOUR_ARRAYS: dict[tuple[int, int], np.ndarray] = {}
 """The same as numpy arrays of the four steps (see :meth:`TimeExpandedView.bfs`)."""
@@ -115,7 +117,8 @@ class TimeExpandedView:
 
     def distances(self, d: int) -> list[int]:
         """Per flat cell ``x * height + y``: the fewest moves from it to droplet ``d``'s sink
-        around blockages, other droplets ignored (``-1``: unreachable). Cached."""
+        around blockages, other droplets ignored (``-1``: unreachable). Cached and shared
+        with other views: do not modify the list."""
         got = self._distances.get(d)
         if got is not None:
             return got
@@ -131,7 +134,8 @@ class TimeExpandedView:
     def bfs(self, free: Sequence, inblock: Sequence | None, target: int) -> list[int]:
         """Fewest moves from each flat cell to flat cell ``target`` over the ``free`` cells
         (``-1``: unreachable); moves out of the start module ``inblock`` are legal, moves
-        into it from outside are not."""
+        into it from outside are not. The list is shared (a table of recent answers serves
+        every view): do not modify it."""
         n = self.width * self.height
         free_a = np.asarray(free, dtype=bool).reshape(-1)
         block_a = None if inblock is None else np.asarray(inblock, dtype=bool).reshape(-1)
@@ -143,9 +147,12 @@ class TimeExpandedView:
         got = _BFS_CACHE.get(key)
         if got is not None:
             return got
-        if len(_BFS_CACHE) * n >= _BFS_CACHE_CELLS:
+        global _BFS_CACHED
+        if _BFS_CACHED + n > _BFS_CACHE_CELLS:
             _BFS_CACHE.clear()
+            _BFS_CACHED = 0
         out = _BFS_CACHE[key] = self._bfs(free_a, block_a, int(target))
+        _BFS_CACHED += n
         return out
 
     def _bfs(self, free: np.ndarray, inblock: np.ndarray | None, target: int) -> list[int]:
