@@ -54,7 +54,7 @@ from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.prioritized import BOOKKEEPING, Unit
-from scheduler.view import Reservations, TimeExpandedView, positions
+from scheduler.view import Reservations, TimeExpandedView, cells_array, positions
 
 __all__ = ["CELL_PENALTY", "MOVE_WORK", "PARTNERS", "SHARE_DISCOUNT", "pins_of", "polish_cells"]
 
@@ -151,7 +151,7 @@ class _Polish:
         fresh = np.ones((view.width, view.height), dtype=bool)
         moving = set(freed)
         for cells in [list(self.pins)] + [r for j, r in new.items() if j not in moving]:
-            xy = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+            xy = cells_array(cells)
             fresh[xy[:, 0], xy[:, 1]] = False
         seq = [(u, d) for u in free
                for d in (self._droplet_order(u)[::-1] if u.net in flip
@@ -182,7 +182,7 @@ class _Polish:
                 new[d] = path
                 res.reserve(d, path)
                 done.append(d)
-                xy = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+                xy = cells_array(path)
                 fresh[xy[:, 0], xy[:, 1]] = False
         except OutOfBudget:
             undo()

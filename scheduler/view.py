@@ -324,7 +324,7 @@ class Reservations:
         """Flat indices into ``zone`` of the cells the route covers at cycles < its length
         (repeats included), and the parked tail: ``(idx, sink_or_None, first_tail_cycle)``."""
         w, h = self.view.width, self.view.height
-        pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
+        pos = cells_array(route)
         length = len(pos)
         m = min(n, length if park else length + 1)
         t = np.arange(m, dtype=np.int64)
@@ -457,16 +457,13 @@ class Reservations:
         if d in self.routes:
             raise ValueError(f"droplet {d} is reserved; release it before routing it again")
 
-    def _has_mates(self, d: int) -> bool:
-        return self.view.may_be_exempt(d)
-
     def allowed(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` be at ``cell`` at cycle ``t`` given the routed droplets?"""
         self._unreserved(d)
         z = int(self.zone[min(t, self.cycles - 1), cell[0], cell[1]])
         if z == 0:
             return True
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             return False
         return z == self._exempt_count(d, cell, t)
 
@@ -484,7 +481,7 @@ class Reservations:
         slices of the zone counts are read (a big chip's masks of every cycle take hundreds
         of MB)."""
         self._unreserved(d)
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             return self.zone[cycles] == 0
         return self._cached(d)[cycles].copy()
 
@@ -495,7 +492,7 @@ class Reservations:
         self._unreserved(d)
         if stop > self.cycles:
             raise ValueError(f"cycles up to {stop} asked, {self.cycles} held")
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             np.equal(self.zone[first:stop], 0, out=out)
         else:
             np.copyto(out, self._cached(d)[first:stop])
@@ -506,7 +503,7 @@ class Reservations:
         without a new array."""
         self._unreserved(d)
         t = min(t, self.cycles - 1)
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             np.not_equal(self.zone[t, rows], 0, out=out)
         else:
             np.logical_not(self._cached(d)[t, rows], out=out)
@@ -530,7 +527,7 @@ class Reservations:
     def allowed_column(self, d: int, cell: Cell) -> np.ndarray:
         """``ok[t]``: may droplet ``d`` be at ``cell`` at cycle ``t``? (every cycle held)"""
         self._unreserved(d)
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             return self.zone[:, cell[0], cell[1]] == 0
         return self._cached(d)[:, cell[0], cell[1]]
 
@@ -538,7 +535,7 @@ class Reservations:
         """Cells the next :meth:`allowed_masks` ``(d)`` computes: 0 when cached, or for a
         droplet with no net-mate or waste partner (its masks are zone slices), else every
         cycle's cells once, and once more per exempt route it subtracts."""
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             return 0
         hit = self._masks.get(d)
         if hit is not None and hit[0] == self._version:
@@ -562,7 +559,7 @@ class Reservations:
         if hit is not None and hit[0] == self._version:
             return hit[1]
         n = self.cycles
-        if self._has_mates(d):
+        if self.view.may_be_exempt(d):
             z = self.zone.astype(np.int32)
             z -= self._exempt_cover(d, n)
             ok = z == 0
@@ -581,7 +578,7 @@ class Reservations:
                 out += self._cover(route, park, n)
             else:
                 sx, sy = view.droplets[d].sink
-                pos = np.asarray(route, dtype=np.int64).reshape(-1, 2)
+                pos = cells_array(route)
                 in_box = (np.abs(pos[:, 0] - sx) <= 1) & (np.abs(pos[:, 1] - sy) <= 1)
                 if not in_box.any():
                     continue
@@ -598,7 +595,7 @@ class Reservations:
         For a droplet with no net-mate or waste-reservoir partner this reads one slice of the
         zone counts, without building the masks of every cycle."""
         self._unreserved(d)
-        if not self._has_mates(d):
+        if not self.view.may_be_exempt(d):
             return self.zone[min(t, self.cycles - 1)] == 0
         return self.allowed_masks(d)[min(t, self.cycles - 1)].copy()
 

@@ -244,6 +244,9 @@ def cheapest_route(
         # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
         fixed = _run(1 + soft_zone[0].astype(np.int32) * penalty, lo, hi, 1) if zlast == 0 \
             else None
+        # Else the step costs of the swept rows, written each cycle into one padded buffer
+        # (borders 1, as _run pads them; a closed border is big whatever its step).
+        steps = None if fixed is not None else np.ones((w + 2, hp), dtype=np.int32)
         low = np.empty(hi - lo, dtype=np.int32)
         closed = _Closed(res, d, through, lo, hi, big)
         for t in range(t0 + 1, deadline + 1):
@@ -259,8 +262,14 @@ def cheapest_route(
             np.minimum(win, cur[a - hp : b - hp], out=win)
             np.minimum(win, cur[a + hp : b + hp], out=win)
             spent += _W_DP + w * h // _CELLS_DP
-            step = fixed if fixed is not None else _run(
-                1 + soft_zone[min(t, zlast)].astype(np.int32) * penalty, lo, hi, 1)
+            if steps is None:
+                step = fixed[a - lo : b - lo]
+            else:
+                rows = steps[1 + xa : 2 + xb, 1:-1]
+                rows[...] = soft_zone[min(t, zlast), xa : xb + 1]
+                rows *= penalty
+                rows += 1
+                step = steps.reshape(-1)[a:b]
             if xa <= sx <= xb and low[ks] < big and col[min(t, last)]:
                 total = int(low[ks]) + 1 + int(zs[t] * penalty + park[t])
                 if total < best:
@@ -269,7 +278,7 @@ def cheapest_route(
             # so the clip leaves it alone).
             # Computed in ``low`` (in cache), then copied once into the kept layer.
             np.maximum(win, closed.at(t, xa, xb), out=win)
-            np.add(win, step[a - lo : b - lo], out=win)
+            np.add(win, step, out=win)
             np.minimum(win, big, out=win)
             if win.min() >= big:
                 break
