@@ -11,9 +11,18 @@ AAAI 2022). Given a legal routing with latest arrival L, it asks for ``target`` 
 2. while collisions remain and its rounds last (and the count fell within the last
    ``patience`` rounds), a colliding droplet and up to three
    droplets that pass within two cells of it at the same cycle are freed and re-routed the
-   same way, one after the other in a random order; the repair is kept when the total
+   same way, one after the other in a random order; the repair is kept when the *weighted*
    collisions do not increase (plateaus are walked), else undone;
 3. no collision left: a legal routing whose latest arrival is at most ``target``.
+
+The weights are a breakout (Morris, AAAI 1993; guided local search): each round that does
+not lower the collisions adds one to the weight of the space-time cells where collisions
+stand, and a cycle in another droplet's zone on a cell of weight w costs as much as 1 + w
+zones there (in the re-routes and in the weighted count). A descent that is stuck on one
+or two colliding pairs (most failures on Suite I's 24 x 24 chips) thus moves them elsewhere
+instead of giving up: on Suite I's twelve 24 x 24 and 32 x 32 files and 48_48_2/6, IACA
+seeds 0-3, the summed latest arrival went from 684.25 to 675.25 a seed and the files at
+the optimum from 23 to 39 of 56.
 
 The collisions of droplet d are ``sum_t (zone[t, p_d(t)] - 1)``: how many other droplets'
 zones (the 3x3 boxes round their cells at t-1, t, t+1, parked after arrival) cover d's cell,
@@ -47,7 +56,7 @@ from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.view import Reservations, TimeExpandedView, positions
 
-__all__ = ["PENALTY", "ROUND_WORK", "applies", "collisions", "squeeze"]
+__all__ = ["PENALTY", "ROUND_WORK", "WEIGHT_CAP", "applies", "collisions", "squeeze"]
 
 Routes = dict[int, list[Cell]]
 
@@ -67,18 +76,31 @@ RADIUS = 2
 """Droplets within this many cells (Chebyshev) of a colliding one at one cycle are its
 neighbourhood."""
 
+WEIGHT_CAP = 100
+"""The largest breakout weight of a space-time cell (keeps the route costs in int32)."""
+
+WEIGHT_CELLS = 2000
+"""Zone cells per work unit of adding the weights to the zone counts before a re-route
+(21-60 us for 24 x 24 and 32 x 32 zones on the project VM: about 4000 cells a microsecond)."""
+
 
 def applies(view: TimeExpandedView) -> bool:
     """True if no net has two sources or a waste-reservoir sink (see module doc)."""
     return not any(view.may_be_exempt(d) for d in range(len(view.droplets)))
 
 
-def collisions(res: Reservations, pos: np.ndarray) -> np.ndarray:
+def collisions(
+    res: Reservations, pos: np.ndarray, weight: np.ndarray | None = None
+) -> np.ndarray:
     """Per droplet, the cycles-weighted count of other droplets' zones over its cells
-    (``pos[d, t]`` its cell at cycle t, parked after arrival; ``res`` holds every route)."""
+    (``pos[d, t]`` its cell at cycle t, parked after arrival; ``res`` holds every route),
+    each counted ``1 + weight[t, x, y]`` times when a breakout ``weight`` is given."""
     n = pos.shape[1]
     t = np.minimum(np.arange(n), res.cycles - 1)
-    return (res.zone[t[None, :], pos[..., 0], pos[..., 1]] - 1).sum(axis=1)
+    over = res.zone[t[None, :], pos[..., 0], pos[..., 1]] - 1
+    if weight is not None:
+        over = over * (1 + weight[t[None, :], pos[..., 0], pos[..., 1]])
+    return over.sum(axis=1)
 
 
 def squeeze(
@@ -104,13 +126,18 @@ def squeeze(
     n = view.horizon + 2
     cur = dict(routes)
     empty = Reservations(view)  # the hard rules: the chip's blockages only
+    weight: np.ndarray | None = None  # the breakout's, from the first round without a gain
 
     def reroute(d: int) -> list[Cell] | None:
         stats = SearchStats()
         drop = view.droplets[d]
+        soft = res.zone
+        if weight is not None:
+            soft = res.zone + weight * (res.zone > 0)
+            budget.charge(soft.size // WEIGHT_CELLS)
         try:
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
-                         soft_zone=res.zone, penalty=PENALTY, stats=stats)
+                         soft_zone=soft, penalty=PENALTY, stats=stats)
         finally:
             # Measured with the factor 2 of the scheduler's calls (24_24_1, 24_24_5, 32_32_4,
             # 32_32_6): the squeezes' CPU was 0.55-0.68 of their charge.
@@ -134,7 +161,7 @@ def squeeze(
             cur[d] = r
         pos = positions(cur, n)
         coll = collisions(res, pos)
-        total = int(coll.sum())
+        total = weighted = int(coll.sum())
         best, calm = total, 0
         for _ in range(rounds):
             if total == 0:
@@ -162,19 +189,33 @@ def squeeze(
                     break
                 res.reserve(j, r)
                 new[j] = r
+            kept = False
             if len(new) == len(free):
                 trial = pos.copy()
                 for j, r in new.items():
                     trial[j] = positions({0: r}, n)[0]
                 got = collisions(res, trial)
-                if int(got.sum()) <= total:
+                now = int((got if weight is None else collisions(res, trial, weight)).sum())
+                if now <= weighted:
+                    kept, gained = True, int(got.sum()) < total
                     cur.update(new)
-                    pos, coll, total = trial, got, int(got.sum())
-                    continue
-            for j in new:
-                res.release(j)
-            for j in free:
-                res.reserve(j, old[j])
+                    pos, coll, total, weighted = trial, got, int(got.sum()), now
+                    if gained:
+                        continue
+            if not kept:
+                for j in new:
+                    res.release(j)
+                for j in free:
+                    res.reserve(j, old[j])
+            # No fewer collisions: weigh the cells where they stand (the breakout).
+            if weight is None:
+                weight = np.zeros(res.zone.shape, dtype=res.zone.dtype)
+            t = np.minimum(np.arange(n), res.cycles - 1)
+            hit, at = np.nonzero(res.zone[t[None, :], pos[..., 0], pos[..., 1]] > 1)
+            cells = (t[at], pos[hit, at, 0], pos[hit, at, 1])
+            weight[cells] = np.minimum(weight[cells] + 1, WEIGHT_CAP)
+            weighted = int(collisions(res, pos, weight).sum())
+            budget.charge(ROUND_WORK)  # the weights and the weighted count: another round's
         if total == 0:
             return cur
     except OutOfBudget:

@@ -215,3 +215,28 @@ def test_lns_squeezes_validly_and_deterministically_and_checks_its_parameters():
         LNSSolver(PrioritizedScheduler(AStarRouter()), squeeze_rounds=-1)
     with pytest.raises(ValueError, match="squeeze_every"):
         LNSSolver(PrioritizedScheduler(AStarRouter()), squeeze_every=0)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_weighted_collisions_count_each_zone_one_plus_its_weight(seed):
+    problem, sub = _chip(seed)
+    view = TimeExpandedView(problem, sub)
+    rng = np.random.default_rng(seed)
+    # Collisions on purpose: every droplet routed alone on the chip.
+    routes = {d: astar(view, Reservations(view), d, drop.source, 0, Goal(drop.sink),
+                       view.horizon) for d, drop in enumerate(view.droplets)}
+    assert (collisions(_reserved(view, routes), positions(routes, view.horizon + 2)) > 0).any()
+    res = _reserved(view, routes)
+    pos = positions(routes, view.horizon + 2)
+    weight = rng.integers(0, 5, size=res.zone.shape).astype(res.zone.dtype)
+    got = collisions(res, pos, weight)
+    # By hand, cycle by cycle and droplet by droplet.
+    for d in routes:
+        want = 0
+        for t in range(pos.shape[1]):
+            x, y = pos[d, t]
+            tt = min(t, res.cycles - 1)
+            want += (int(res.zone[tt, x, y]) - 1) * (1 + int(weight[tt, x, y]))
+        assert got[d] == want
+    assert np.array_equal(collisions(res, pos, np.zeros_like(weight)), collisions(res, pos))
+    assert np.array_equal(got > 0, collisions(res, pos) > 0)
