@@ -35,8 +35,11 @@ re-route the droplets that arrive last to arrive a cycle earlier *through* the o
 zones, then repair the collisions by freeing and re-routing a colliding droplet and those
 near it until none is left (a legal routing, one cycle faster) or its rounds run out.
 
-Feasibility first: when the prioritised pass finds no solution by the deadline, the scheduler
-runs again with a relaxed horizon, and the same search minimises the number of late droplets
+Feasibility first: when the prioritised pass finds no solution by the deadline within
+:data:`GIVE_UP` of the budget, the squeeze builds one from none (every droplet waiting at
+its source, then all routed through each other by the deadline and the collisions
+repaired, as MAPF-LNS2 starts); where the squeeze does not apply or fails, the repairs'
+router routes a relaxed horizon and the same search minimises the number of late droplets
 first. Every answer carries the lower bound and the search stops as soon as the latest
 arrival meets it, after a *cell polish* (:mod:`scheduler.polish`): each net, then a net and
 the nets whose routes come close, 3-pin nets included, re-routed by space-time A* where a
@@ -93,6 +96,15 @@ still gain (on a 48 x 48 chip far above its bound they gain cheaply) they go on.
 SQUEEZE_SHARE = 0.5
 """The most of the budget left that one call's squeezes may take (their reservation
 updates, charged after the call, come on top)."""
+
+GIVE_UP = 0.8
+"""The share of the budget after which the first solution is given up (the scheduler's
+forward and reversed searches; its last forward retry is left out): the rest goes to
+feasibility first."""
+
+FEASIBLE_ROUNDS = 3000
+"""The squeeze rounds of feasibility first (:meth:`LNSSolver._feasible`): on 12_12_3, where
+the IACA and A* prioritised passes often find nothing in seconds, it needs 0.03-0.11 s."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -234,9 +246,12 @@ class LNSSolver:
         # On a small chip the exact stage is the better use of the budget: the first solution
         # only needs to give it a hint.
         share = min(self.initial_share, 0.25) if small and self.exact_share else self.initial_share
-        # The first solution may take the whole budget (feasibility first); the scheduler's
-        # post-pass stops at ``share`` of it, and the rest goes to the stages below.
-        first = self.scheduler.solve(problem, sub, budget=budget, post_until=share)
+        # The first solution may take most of the budget (feasibility first); the scheduler's
+        # post-pass stops at ``share`` of it, and the rest goes to the stages below. Should it
+        # find none by GIVE_UP, the rest routes a relaxed horizon (12_12_3 with IACA seed 1:
+        # the colony's searches spent all 4.5 s and found nothing; now at the optimum).
+        first = self.scheduler.solve(problem, sub, budget=budget, post_until=share,
+                                     give_up=GIVE_UP)
         self.first = first
         if first.status == "infeasible":
             return first
@@ -245,15 +260,18 @@ class LNSSolver:
         routes = None
         if first.routed:
             routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
-        if small and self.exact_share > 0 and (routes is None or first.latest_arrival > bound):
+        if small and self.exact_share > 0 and routes is not None and first.latest_arrival > bound:
             routes, bound, proven = self._exact_whole(problem, sub, first, routes, bound, budget)
             if proven and self.polish == 0:
                 return self._result(view, sub, routes, deadline, bound, budget)
+        if routes is None and self.squeeze_rounds and squeeze_applies(view):
+            routes = self._feasible(view, budget)
         if routes is None:
-            # Feasibility first: a relaxed horizon, then LNS brings the late droplets in.
+            # Feasibility first: a relaxed horizon routed by the repairs' router (A* by
+            # default; the first router has just failed), then LNS brings the late droplets in.
             relaxed = max(2 * view.horizon, 4 * (view.width + view.height))
             view = TimeExpandedView(problem, sub, horizon=relaxed)
-            again = self.scheduler.solve(problem, sub, budget=budget.until(0.9), horizon=relaxed)
+            again = self._repairer.solve(problem, sub, budget=budget.until(0.9), horizon=relaxed)
             if not again.routed:
                 first.work = budget.spent / WORK_PER_SECOND
                 first.bound = bound
@@ -261,6 +279,27 @@ class LNSSolver:
             routes = {d: list(r.route) for d, r in enumerate(again.droplets)}
         routes = self._search(view, routes, deadline, bound, budget)
         return self._result(view, sub, routes, deadline, bound, budget)
+
+    def _feasible(self, view: TimeExpandedView, budget: Budget) -> Routes | None:
+        """A legal routing by the deadline from none (MAPF-LNS2's start): every droplet waits
+        at its source, then the squeeze routes them all through the others' zones by the
+        deadline and repairs the collisions; None if it cannot within half the budget left."""
+        wait = {d: [drop.source] * (view.horizon + 2) for d, drop in enumerate(view.droplets)}
+        res = Reservations(view)
+        for d, r in wait.items():
+            res.reserve(d, r)
+        rng = np.random.default_rng(self.seed)
+        try:
+            got = squeeze(view, res, wait, view.horizon, budget.share(0.5), rng,
+                          FEASIBLE_ROUNDS, FEASIBLE_ROUNDS // 5)
+        except OutOfBudget:
+            got = None
+        self.stats["feasible"] = int(got is not None)
+        try:
+            budget.charge(res.work)
+        except OutOfBudget:
+            pass
+        return got
 
     def _exact_whole(self, problem, sub, first, routes, bound, budget):
         """CP-SAT on the whole subproblem with a share of the budget: (routes, bound, proven)."""

@@ -554,12 +554,14 @@ class PrioritizedScheduler:
         budget: Budget | None = None,
         horizon: int | None = None,
         post_until: float | None = None,
+        give_up: float | None = None,
     ) -> SubproblemSolution:
         """Route every net of ``sub`` by ``deadline``, which defaults to (and is capped at)
         the view's horizon: the timing constraint, or ``4 * (width + height)`` cycles where
         that is looser (``horizon`` overrides it). ``budget``: the work budget to draw on
         (None: ``time_limit``); ``post_until``: the post-pass stops once this share of it is
-        spent (the first solution may use all of it)."""
+        spent (the first solution may use all of it); ``give_up``: no first solution is
+        searched for once this share is spent (None: the whole budget)."""
         view = TimeExpandedView(problem, sub, horizon=horizon)
         if budget is None:
             budget = Budget(_seconds(self.time_limit, view), self.wall_cap)
@@ -573,7 +575,8 @@ class PrioritizedScheduler:
             out.status = "infeasible"
             out.reason = reason or "a droplet cannot reach its sink"
             return out
-        best, reason = self._solve_view(problem, sub, view, deadline, out.bound, post_until)
+        best, reason = self._solve_view(problem, sub, view, deadline, out.bound, post_until,
+                                        give_up)
         out.work = budget.spent / WORK_PER_SECOND
         if best is None:
             out.reason = reason or "no route found"
@@ -591,9 +594,15 @@ class PrioritizedScheduler:
         deadline: int,
         bound: int,
         post_until: float | None = None,
+        give_up: float | None = None,
     ) -> tuple[dict[int, list[Cell]] | None, str]:
         """Forward search, then (where it applies) the reversed one, then the post-pass."""
         budget = self._budget
+        cap = 1.0 if give_up is None else give_up
+        # A child budget counts only its own charges: each stage gets a fresh one.
+        def upto() -> Budget:
+            return budget if give_up is None else budget.until(give_up)
+
         units = units_of(view)
         rng = np.random.default_rng(self.seed)
         order = initial_order(view, units)
@@ -601,7 +610,7 @@ class PrioritizedScheduler:
         forward: dict = {}
         best, reason = None, ""
         # Leave budget for the reversed search should the forward one fail.
-        self._budget = budget.until(self.forward_share) if rview is not None else budget
+        self._budget = budget.until(min(self.forward_share, cap)) if rview is not None else upto()
         try:
             best, order, reason = self._search(
                 view, units, order, deadline, rng, self.max_restarts, forward
@@ -613,16 +622,18 @@ class PrioritizedScheduler:
             bound = max(bound, self._single_bound(view, units))
             if best is None and rview is not None:
                 # The reversed search until 80% of the budget, then forwards again.
-                self._budget = budget.until(0.8)
+                self._budget = budget.until(min(0.8, cap))
                 try:
                     best, why = self._solve_reversed(rview, bound, deadline, rng)
                 finally:
                     self._budget = budget
                 reason = reason if best is not None or not why else f"{reason}; reversed: {why}"
                 if best is None:
+                    self._budget = upto()
                     best, order, _ = self._search(
                         view, units, order, deadline, rng, self.max_restarts, forward
                     )
+                    self._budget = budget
             if best is not None and self.post_pass:
                 self._budget = budget if post_until is None else budget.until(post_until)
                 best, order = self._improve(view, units, order, best, rng, rview, bound)

@@ -170,3 +170,31 @@ def test_each_reservation_update_is_charged_once(monkeypatch):
     res = made[0]  # the search's reservations (the others are the blockers' routes alone)
     assert res.work >= 2 * big * solver.stats["rounds"]
     assert 0 <= budget.spent - res.work < big
+
+
+class _Failing(PrioritizedScheduler):
+    """A first router that finds nothing (as the IACA colony on 12_12_3 with seed 1)."""
+
+    def solve(self, problem, sub, *args, budget=None, **kwargs):
+        out = super().solve(problem, sub, *args, budget=budget, **kwargs)
+        out.routed, out.status, out.droplets, out.reason = False, "failed", [], "no route"
+        return out
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_feasibility_first_routes_when_the_first_pass_finds_nothing(seed):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from scale import hard_chip
+
+    problem = hard_chip(12, seed)
+    sub = problem.subproblems[0]
+    solver = LNSSolver(_Failing(AStarRouter()), time_limit=0.5, exact_share=0, seed=seed)
+    sol = solver.solve(problem, sub)
+    assert not solver.first.routed
+    assert solver.stats.get("feasible") == 1
+    assert sol.routed
+    assert validate(problem, Solution(problem.name, [sol])) == []
+    assert sol.latest_arrival <= TimeExpandedView(problem, sub).horizon
