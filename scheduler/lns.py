@@ -248,8 +248,9 @@ class LNSSolver:
         share = min(self.initial_share, 0.25) if small and self.exact_share else self.initial_share
         # The first solution may take most of the budget (feasibility first); the scheduler's
         # post-pass stops at ``share`` of it, and the rest goes to the stages below. Should it
-        # find none by GIVE_UP, the rest routes a relaxed horizon (12_12_3 with IACA seed 1:
-        # the colony's searches spent all 4.5 s and found nothing; now at the optimum).
+        # find none by GIVE_UP, the squeeze builds one from none, else a relaxed horizon is
+        # routed (12_12_3 with IACA seed 1: the colony's searches spent all 4.5 s and found
+        # nothing; now routed at 23, optimum 21).
         first = self.scheduler.solve(problem, sub, budget=budget, post_until=share,
                                      give_up=GIVE_UP)
         self.first = first
