@@ -99,12 +99,16 @@ updates, charged after the call, come on top)."""
 
 GIVE_UP = 0.8
 """The share of the budget after which the first solution is given up (the scheduler's
-forward and reversed searches; its last forward retry is left out): the rest goes to
-feasibility first."""
+forward and reversed searches and its last forward retry all stop there): the rest goes
+to feasibility first."""
 
 FEASIBLE_ROUNDS = 3000
 """The squeeze rounds of feasibility first (:meth:`LNSSolver._feasible`): on 12_12_3, where
 the IACA and A* prioritised passes often find nothing in seconds, it needs 0.03-0.11 s."""
+
+FEASIBLE_UNTIL = 0.9
+"""The share of the budget by which feasibility first's squeeze must have found a routing
+(the relaxed horizon then has until 95 %, the LNS the rest)."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -150,7 +154,8 @@ class LNSSolver:
       never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
       again every ``squeeze_every`` rounds; one call's squeezes take at most
       :data:`SQUEEZE_SHARE` of the budget left. Subproblems with a 3-pin net or a net bound
-      for a waste reservoir are not squeezed.
+      for a waste reservoir are not squeezed. 0 also turns off feasibility first's squeeze
+      (:meth:`_feasible`).
     """
 
     def __init__(
@@ -266,13 +271,15 @@ class LNSSolver:
             if proven and self.polish == 0:
                 return self._result(view, sub, routes, deadline, bound, budget)
         if routes is None and self.squeeze_rounds and squeeze_applies(view):
+            # No exact stage after it: the LNS does more with what is left (12_12_3 with IACA
+            # seeds 1 and 3: 23 and 25; CP-SAT hinted with the squeeze's routing first: 25, 27).
             routes = self._feasible(view, budget)
         if routes is None:
             # Feasibility first: a relaxed horizon routed by the repairs' router (A* by
             # default; the first router has just failed), then LNS brings the late droplets in.
             relaxed = max(2 * view.horizon, 4 * (view.width + view.height))
             view = TimeExpandedView(problem, sub, horizon=relaxed)
-            again = self._repairer.solve(problem, sub, budget=budget.until(0.9), horizon=relaxed)
+            again = self._repairer.solve(problem, sub, budget=budget.until(0.95), horizon=relaxed)
             if not again.routed:
                 first.work = budget.spent / WORK_PER_SECOND
                 first.bound = bound
@@ -284,14 +291,14 @@ class LNSSolver:
     def _feasible(self, view: TimeExpandedView, budget: Budget) -> Routes | None:
         """A legal routing by the deadline from none (MAPF-LNS2's start): every droplet waits
         at its source, then the squeeze routes them all through the others' zones by the
-        deadline and repairs the collisions; None if it cannot within half the budget left."""
+        deadline and repairs the collisions; None if it cannot by 90 % of the budget."""
         wait = {d: [drop.source] * (view.horizon + 2) for d, drop in enumerate(view.droplets)}
         res = Reservations(view)
         for d, r in wait.items():
             res.reserve(d, r)
         rng = np.random.default_rng(self.seed)
         try:
-            got = squeeze(view, res, wait, view.horizon, budget.share(0.5), rng,
+            got = squeeze(view, res, wait, view.horizon, budget.until(FEASIBLE_UNTIL), rng,
                           FEASIBLE_ROUNDS, FEASIBLE_ROUNDS // 5)
         except OutOfBudget:
             got = None

@@ -580,6 +580,8 @@ class PrioritizedScheduler:
         out.work = budget.spent / WORK_PER_SECOND
         if best is None:
             out.reason = reason or "no route found"
+            if give_up is not None and budget.spent >= give_up * budget.limit:
+                out.reason += f"; given up at {give_up:.0%} of the work budget"
             return out
         out.routed, out.status = True, "feasible"
         for d, drop in enumerate(view.droplets):

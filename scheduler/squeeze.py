@@ -17,12 +17,10 @@ AAAI 2022). Given a legal routing with latest arrival L, it asks for ``target`` 
 
 The weights are a breakout (Morris, AAAI 1993; guided local search): each round that does
 not lower the collisions adds one to the weight of the space-time cells where collisions
-stand, and a cycle in another droplet's zone on a cell of weight w costs as much as 1 + w
-zones there (in the re-routes and in the weighted count). A descent that is stuck on one
-or two colliding pairs (most failures on Suite I's 24 x 24 chips) thus moves them elsewhere
-instead of giving up: on Suite I's twelve 24 x 24 and 32 x 32 files and 48_48_2/6, IACA
-seeds 0-3, the summed latest arrival went from 684.25 to 675.25 a seed and the files at
-the optimum from 23 to 39 of 56.
+stand; in the re-routes a cycle on a cell of weight w inside k other droplets' zones costs
+k + w zones, and the count a repair is judged by weighs each of those zones 1 + w. A descent
+stuck on one or two colliding pairs (most failures on Suite I's 24 x 24 chips) thus moves
+them elsewhere instead of giving up (figures in the README and ``docs/scheduler.md``).
 
 The collisions of droplet d are ``sum_t (zone[t, p_d(t)] - 1)``: how many other droplets'
 zones (the 3x3 boxes round their cells at t-1, t, t+1, parked after arrival) cover d's cell,
@@ -81,7 +79,8 @@ WEIGHT_CAP = 100
 
 WEIGHT_CELLS = 2000
 """Zone cells per work unit of adding the weights to the zone counts before a re-route
-(21-60 us for 24 x 24 and 32 x 32 zones on the project VM: about 4000 cells a microsecond)."""
+(21-60 us for 24 x 24 and 32 x 32 zones on the project VM, 3500-4400 cells a microsecond:
+charged at about twice that, a rough figure; a re-route's own A* units are far more)."""
 
 
 def applies(view: TimeExpandedView) -> bool:
@@ -117,7 +116,9 @@ def squeeze(
     most ``rounds`` rounds, and none after ``patience`` rounds without fewer collisions.
 
     ``res`` must hold ``routes`` (legal, every arrival and ``target`` at most the view's
-    horizon, as in the LNS); it holds the answer afterwards, or ``routes`` again
+    horizon, as in the LNS; or, to build a routing from none, every droplet waiting at its
+    source for ``horizon + 2`` cycles, so that all are re-routed first: the LNS's
+    feasibility first); it holds the answer afterwards, or ``routes`` again
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
     is charged its A* units (without the scheduler's :data:`~scheduler.prioritized.BOOKKEEPING`
     factor: no scheduler bookkeeping surrounds these calls), each round :data:`ROUND_WORK`;

@@ -198,3 +198,35 @@ def test_feasibility_first_routes_when_the_first_pass_finds_nothing(seed):
     assert sol.routed
     assert validate(problem, Solution(problem.name, [sol])) == []
     assert sol.latest_arrival <= TimeExpandedView(problem, sub).horizon
+
+
+def test_feasibility_first_falls_back_to_a_relaxed_horizon_where_the_squeeze_does_not_apply():
+    from scheduler.ants import AntRouter
+
+    # A 3-pin net: the squeeze (and so its routing from none) does not apply.
+    sub = Subproblem(1, (), (Net("m", ((0, 0), (0, 6)), (6, 3)), Net("b", ((6, 0),), (3, 6))))
+    problem = Problem("m", 7, 7, (sub,), 40)
+    solver = LNSSolver(_Failing(AntRouter()), time_limit=0.5, exact_share=0)
+    sol = solver.solve(problem, sub)
+    assert not solver.first.routed and "feasible" not in solver.stats
+    assert sol.routed  # by the repairs' A*, not the failing first router
+    assert validate(problem, Solution(problem.name, [sol])) == []
+
+
+def test_give_up_stops_the_first_solution_at_its_share_of_the_budget():
+    from dmfb.io import load_problem
+    from scheduler.budget import Budget
+
+    problem = load_problem("suite1/test_12_12_3")  # A* seed 2 finds nothing within 1 s
+    sub = problem.subproblems[0]
+    spent = {}
+    for give_up in (None, 0.4):
+        budget = Budget(1.0)
+        sol = PrioritizedScheduler(AStarRouter(), seed=2).solve(problem, sub, budget=budget,
+                                                                give_up=give_up)
+        assert not sol.routed
+        spent[give_up] = budget.spent / budget.limit
+        if give_up:
+            assert "given up at 40%" in sol.reason
+    assert spent[None] >= 0.99
+    assert spent[0.4] <= 0.45  # at most one call's charge past the share
