@@ -283,6 +283,8 @@ class LNSSolver:
             if not again.routed:
                 first.work = budget.spent / WORK_PER_SECOND
                 first.bound = bound
+                first.reason = (f"{first.reason}; then no routing from none or on a relaxed "
+                                "horizon either")
                 return first
             routes = {d: list(r.route) for d, r in enumerate(again.droplets)}
         routes = self._search(view, routes, deadline, bound, budget)

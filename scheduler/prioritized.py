@@ -580,7 +580,8 @@ class PrioritizedScheduler:
         out.work = budget.spent / WORK_PER_SECOND
         if best is None:
             out.reason = reason or "no route found"
-            if give_up is not None and budget.spent >= give_up * budget.limit:
+            if (give_up is not None and budget.spent >= give_up * budget.limit
+                    and "given up" not in out.reason):
                 out.reason += f"; given up at {give_up:.0%} of the work budget"
             return out
         out.routed, out.status = True, "feasible"
@@ -642,7 +643,8 @@ class PrioritizedScheduler:
         except OutOfBudget as exc:
             if best is None:
                 spent = f"{exc}" if budget.wall_fired else (
-                    f"work budget of {budget.seconds:g} s exhausted")
+                    f"work budget of {budget.seconds:g} s exhausted" if give_up is None else
+                    f"given up at {give_up:.0%} of the work budget of {budget.seconds:g} s")
                 reason = f"{reason}; {spent}" if reason else spent
         finally:
             self._budget = budget
