@@ -106,9 +106,10 @@ FEASIBLE_ROUNDS = 3000
 """The squeeze rounds of feasibility first (:meth:`LNSSolver._feasible`): on 12_12_3, where
 the IACA and A* prioritised passes often find nothing in seconds, it needs 0.03-0.11 s."""
 
-FEASIBLE_UNTIL = 0.9
+FEASIBLE_UNTIL = 0.95
 """The share of the budget by which feasibility first's squeeze must have found a routing
-(the relaxed horizon then has until 95 %, the LNS the rest)."""
+(the relaxed horizon then has until 98 %, the LNS the rest). Anytime runs at 0.5-2 s: 0.9
+left 24_24_6 (2 s), 48_48_1 (1 s, IACA) and 12_12_3 (1 s, A*) unrouted, 0.95 routes them."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -279,7 +280,7 @@ class LNSSolver:
             # default; the first router has just failed), then LNS brings the late droplets in.
             relaxed = max(2 * view.horizon, 4 * (view.width + view.height))
             view = TimeExpandedView(problem, sub, horizon=relaxed)
-            again = self._repairer.solve(problem, sub, budget=budget.until(0.95), horizon=relaxed)
+            again = self._repairer.solve(problem, sub, budget=budget.until(0.98), horizon=relaxed)
             if not again.routed:
                 first.work = budget.spent / WORK_PER_SECOND
                 first.bound = bound
@@ -293,7 +294,7 @@ class LNSSolver:
     def _feasible(self, view: TimeExpandedView, budget: Budget) -> Routes | None:
         """A legal routing by the deadline from none (MAPF-LNS2's start): every droplet waits
         at its source, then the squeeze routes them all through the others' zones by the
-        deadline and repairs the collisions; None if it cannot by 90 % of the budget."""
+        deadline and repairs the collisions; None if it cannot by FEASIBLE_UNTIL of the budget."""
         wait = {d: [drop.source] * (view.horizon + 2) for d, drop in enumerate(view.droplets)}
         res = Reservations(view)
         for d, r in wait.items():
