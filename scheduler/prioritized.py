@@ -601,10 +601,13 @@ class PrioritizedScheduler:
     ) -> tuple[dict[int, list[Cell]] | None, str]:
         """Forward search, then (where it applies) the reversed one, then the post-pass."""
         budget = self._budget
-        cap = 1.0 if give_up is None else give_up
-        # A child budget counts only its own charges: each stage gets a fresh one.
-        def upto() -> Budget:
-            return budget if give_up is None else budget.until(give_up)
+
+        def until(share: float | None) -> Budget:
+            # A stage's budget, ending at ``share`` of the whole (None: all of it) or at
+            # ``give_up``; a fresh child per stage, as a child counts only its own charges.
+            if give_up is not None:
+                share = give_up if share is None else min(share, give_up)
+            return budget if share is None else budget.until(share)
 
         units = units_of(view)
         rng = np.random.default_rng(self.seed)
@@ -613,7 +616,7 @@ class PrioritizedScheduler:
         forward: dict = {}
         best, reason = None, ""
         # Leave budget for the reversed search should the forward one fail.
-        self._budget = budget.until(min(self.forward_share, cap)) if rview is not None else upto()
+        self._budget = until(self.forward_share if rview is not None else None)
         try:
             best, order, reason = self._search(
                 view, units, order, deadline, rng, self.max_restarts, forward
@@ -625,14 +628,14 @@ class PrioritizedScheduler:
             bound = max(bound, self._single_bound(view, units))
             if best is None and rview is not None:
                 # The reversed search until 80% of the budget, then forwards again.
-                self._budget = budget.until(min(0.8, cap))
+                self._budget = until(0.8)
                 try:
                     best, why = self._solve_reversed(rview, bound, deadline, rng)
                 finally:
                     self._budget = budget
                 reason = reason if best is not None or not why else f"{reason}; reversed: {why}"
                 if best is None:
-                    self._budget = upto()
+                    self._budget = until(None)
                     best, order, _ = self._search(
                         view, units, order, deadline, rng, self.max_restarts, forward
                     )

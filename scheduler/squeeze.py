@@ -94,12 +94,24 @@ def collisions(
     """Per droplet, the cycles-weighted count of other droplets' zones over its cells
     (``pos[d, t]`` its cell at cycle t, parked after arrival; ``res`` holds every route),
     each counted ``1 + weight[t, x, y]`` times when a breakout ``weight`` is given."""
-    n = pos.shape[1]
-    t = np.minimum(np.arange(n), res.cycles - 1)
-    over = res.zone[t[None, :], pos[..., 0], pos[..., 1]] - 1
-    if weight is not None:
-        over = over * (1 + weight[t[None, :], pos[..., 0], pos[..., 1]])
-    return over.sum(axis=1)
+    over = _over(res, pos)
+    return (over if weight is None else _weighed(over, pos, weight)).sum(axis=1)
+
+
+def _at(a: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """``a[t, pos[d, t]]`` per droplet and cycle (the last slice of ``a`` for later cycles)."""
+    t = np.minimum(np.arange(pos.shape[1]), a.shape[0] - 1)
+    return a[t[None, :], pos[..., 0], pos[..., 1]]
+
+
+def _over(res: Reservations, pos: np.ndarray) -> np.ndarray:
+    """``over[d, t]``: how many other droplets' zones cover droplet d's cell at cycle t."""
+    return _at(res.zone, pos) - 1
+
+
+def _weighed(over: np.ndarray, pos: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """``over`` with each zone counted ``1 + weight`` at its space-time cell."""
+    return over * (1 + _at(weight, pos))
 
 
 def squeeze(
@@ -161,7 +173,9 @@ def squeeze(
             res.reserve(d, r)
             cur[d] = r
         pos = positions(cur, n)
-        coll = collisions(res, pos)
+        # over: the overlaps of ``pos`` (valid while ``res`` holds ``cur``); coll per droplet.
+        over = _over(res, pos)
+        coll = over.sum(axis=1)
         total = weighted = int(coll.sum())
         best, calm = total, 0
         for _ in range(rounds):
@@ -195,12 +209,13 @@ def squeeze(
                 trial = pos.copy()
                 for j, r in new.items():
                     trial[j] = positions({0: r}, n)[0]
-                got = collisions(res, trial)
-                now = int((got if weight is None else collisions(res, trial, weight)).sum())
+                o = _over(res, trial)
+                got = o.sum(axis=1)
+                now = int((o if weight is None else _weighed(o, trial, weight)).sum())
                 if now <= weighted:
                     kept, gained = True, int(got.sum()) < total
                     cur.update(new)
-                    pos, coll, total, weighted = trial, got, int(got.sum()), now
+                    pos, over, coll, total, weighted = trial, o, got, int(got.sum()), now
                     if gained:
                         continue
             if not kept:
@@ -211,11 +226,10 @@ def squeeze(
             # No fewer collisions: weigh the cells where they stand (the breakout).
             if weight is None:
                 weight = np.zeros(res.zone.shape, dtype=res.zone.dtype)
-            t = np.minimum(np.arange(n), res.cycles - 1)
-            hit, at = np.nonzero(res.zone[t[None, :], pos[..., 0], pos[..., 1]] > 1)
-            cells = (t[at], pos[hit, at, 0], pos[hit, at, 1])
+            hit, at = np.nonzero(over > 0)
+            cells = (np.minimum(at, res.cycles - 1), pos[hit, at, 0], pos[hit, at, 1])
             weight[cells] = np.minimum(weight[cells] + 1, WEIGHT_CAP)
-            weighted = int(collisions(res, pos, weight).sum())
+            weighted = int(_weighed(over, pos, weight).sum())
             budget.charge(ROUND_WORK)  # the weights and the weighted count: another round's
         if total == 0:
             return cur

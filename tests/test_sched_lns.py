@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -14,6 +17,9 @@ from scheduler.cpsat import CPSATSolver
 from scheduler.lns import LNSSolver, _objective
 from scheduler.prioritized import PrioritizedScheduler
 from scheduler.view import TimeExpandedView
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from scale import hard_chip  # noqa: E402
 
 
 def _random_problem(seed: int, n: int = 7, nets: int = 5) -> Problem:
@@ -183,12 +189,6 @@ class _Failing(PrioritizedScheduler):
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_feasibility_first_routes_when_the_first_pass_finds_nothing(seed):
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-    from scale import hard_chip
-
     problem = hard_chip(12, seed)
     sub = problem.subproblems[0]
     solver = LNSSolver(_Failing(AStarRouter()), time_limit=0.5, exact_share=0, seed=seed)
