@@ -111,6 +111,18 @@ FEASIBLE_UNTIL = 0.95
 (the relaxed horizon then has until 98 %, the LNS the rest). Anytime runs at 0.5-2 s: 0.9
 left 24_24_6 (2 s), 48_48_1 (1 s, IACA) and 12_12_3 (1 s, A*) unrouted, 0.95 routes them."""
 
+SMALL_SHARE = 0.15
+"""On a small chip (cells x droplets at most ``exact_cells``) the scheduler's post-pass stops
+at this share of the budget (``initial_share`` if less), so that the exact stage gets
+``exact_share`` of more (IACA seeds 0-7 on Suite I's ten 12/16 files, with SMALL_GIVE_UP:
+at the optimum 69 -> 80 of 80; 0.25 before: 16_16_1's CP-SAT needs 2.9-3.2 deterministic s
+and got 2.7)."""
+
+SMALL_GIVE_UP = 0.3
+"""On a small chip, the share of the budget after which the first solution is given up
+(:data:`GIVE_UP` elsewhere): feasibility first's squeeze is fast there and the exact stage
+needs the rest (12_12_3 with IACA seeds 1, 3, 4, 5: 23, 25, 27, 27 -> 21 each)."""
+
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
 
@@ -249,16 +261,17 @@ class LNSSolver:
             budget = Budget(seconds, self.wall_cap)
         self.stats = {}
         small = view.width * view.height * len(view.droplets) <= self.exact_cells
+        exact = small and self.exact_share > 0
         # On a small chip the exact stage is the better use of the budget: the first solution
-        # only needs to give it a hint.
-        share = min(self.initial_share, 0.25) if small and self.exact_share else self.initial_share
+        # is only its fallback (see SMALL_SHARE and SMALL_GIVE_UP).
+        share = min(self.initial_share, SMALL_SHARE) if exact else self.initial_share
         # The first solution may take most of the budget (feasibility first); the scheduler's
         # post-pass stops at ``share`` of it, and the rest goes to the stages below. Should it
         # find none by GIVE_UP, the squeeze builds one from none, else a relaxed horizon is
         # routed (12_12_3 with IACA seed 1: the colony's searches spent all 4.5 s and found
-        # nothing; now routed at 23, optimum 21).
+        # nothing; now routed, at the optimum 21 by the exact stage).
         first = self.scheduler.solve(problem, sub, budget=budget, post_until=share,
-                                     give_up=GIVE_UP)
+                                     give_up=SMALL_GIVE_UP if exact else GIVE_UP)
         self.first = first
         if first.status == "infeasible":
             return first
@@ -267,14 +280,12 @@ class LNSSolver:
         routes = None
         if first.routed:
             routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
-        if small and self.exact_share > 0 and routes is not None and first.latest_arrival > bound:
-            routes, bound, proven = self._exact_whole(problem, sub, first, routes, bound, budget)
+        elif self.squeeze_rounds and squeeze_applies(view):
+            routes = self._feasible(view, budget)
+        if exact and routes is not None and _latest(routes) > bound:
+            routes, bound, proven = self._exact_whole(problem, sub, routes, bound, budget)
             if proven and self.polish == 0:
                 return self._result(view, sub, routes, deadline, bound, budget)
-        if routes is None and self.squeeze_rounds and squeeze_applies(view):
-            # No exact stage after it: the LNS does more with what is left (12_12_3 with IACA
-            # seeds 1 and 3: 23 and 25; CP-SAT hinted with the squeeze's routing first: 25, 27).
-            routes = self._feasible(view, budget)
         if routes is None:
             # Feasibility first: a relaxed horizon routed by the repairs' router (A* by
             # default; the first router has just failed), then LNS brings the late droplets in.
@@ -312,15 +323,19 @@ class LNSSolver:
             pass
         return got
 
-    def _exact_whole(self, problem, sub, first, routes, bound, budget):
-        """CP-SAT on the whole subproblem with a share of the budget: (routes, bound, proven)."""
+    def _exact_whole(self, problem, sub, routes, bound, budget):
+        """CP-SAT on the whole subproblem with a share of the budget: (routes, bound, proven).
+
+        Not hinted with ``routes`` (kept if CP-SAT finds nothing better): on Suite I's ten
+        12/16 files the first solutions of IACA seeds 0-3 as hints saved no deterministic
+        time and sometimes cost much (12_12_1 with seed 7's 28: 2.72 s against 1.52 s)."""
         from scheduler.cpsat import CPSATSolver
 
         share = self.exact_share * budget.left / WORK_PER_SECOND
         if share <= 0.01:
             return routes, bound, False
         cp = CPSATSolver(seed=self.seed, time_limit=share, wall_cap=self.wall_cap)
-        got = cp.solve(problem, sub, hint=first if first.routed else None)
+        got = cp.solve(problem, sub)
         self.stats["exact_whole"] = got.status
         try:
             budget.charge(got.work * WORK_PER_SECOND)
@@ -328,7 +343,7 @@ class LNSSolver:
             pass
         if got.bound is not None:
             bound = max(bound, got.bound)
-        if got.routed and (routes is None or got.latest_arrival <= first.latest_arrival):
+        if got.routed and got.latest_arrival <= _latest(routes):
             routes = {d: list(r.route) for d, r in enumerate(got.droplets)}
         proven = got.routed and got.status == "optimal"
         return routes, bound, proven
@@ -638,6 +653,11 @@ class LNSSolver:
                 alone.hold(d, drop.source)
         return self._repairer.route_unit(view, alone, u, view.horizon, budget)
 
+
+
+def _latest(routes: Routes) -> int:
+    """The latest arrival of ``routes``."""
+    return max(len(r) - 1 for r in routes.values())
 
 
 def _objective(

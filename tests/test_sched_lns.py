@@ -230,3 +230,17 @@ def test_give_up_stops_the_first_solution_at_its_share_of_the_budget():
             assert "given up at 40%" in sol.reason
     assert spent[None] >= 0.99
     assert spent[0.4] <= 0.45  # at most one call's charge past the share
+
+
+def test_small_chip_exact_stage_runs_after_feasibility_first():
+    # The first pass finds nothing; on a small chip the routing built from none is only the
+    # fallback of the exact stage, which proves the optimum (checked by the validator, and
+    # against the lower bound it carries).
+    problem = hard_chip(12, 9101)
+    sub = problem.subproblems[0]
+    solver = LNSSolver(_Failing(AStarRouter()), time_limit=4.0)
+    sol = solver.solve(problem, sub)
+    assert not solver.first.routed and solver.stats.get("feasible") == 1
+    assert solver.stats.get("exact_whole") == "optimal"
+    assert sol.routed and sol.status == "optimal" and sol.latest_arrival == sol.bound
+    assert validate(problem, Solution(problem.name, [sol])) == []
