@@ -26,9 +26,10 @@ colony: ``repair_router``; through the scheduler's net routing, 3-pin merges inc
 re-inserts the freed nets in a new order (a latest one first, the rest shuffled); or,
 optionally (``exact_size``), the exact CP-SAT model of the freed droplets with the others
 fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small chip (cells
-x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once, hinted with
-the first solution: that is the exact repair of the largest neighbourhood, and it proves the
-optimum of every 12 x 12 and five of the six 16 x 16 Suite I chips within the default budget.
+x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once, with most
+of the budget (the first solution, from the scheduler or from feasibility first, is only its
+fallback): that is the exact repair of the largest neighbourhood, and it proves the optimum
+of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
 
 Squeeze: a move beside the neighbourhoods (:mod:`scheduler.squeeze`, after MAPF-LNS2):
 re-route the droplets that arrive last to arrive a cycle earlier *through* the others'
@@ -145,8 +146,8 @@ class LNSSolver:
       as ~40 router repairs and the summed latest arrival came out 7% worse with
       ``exact_size=6``); ``exact_time``: CP-SAT's deterministic seconds per repair;
     * ``exact_share``: the share of the budget left after the first solution that goes to
-      the exact repair of the *whole* subproblem (CP-SAT, from the lower bound up, hinted
-      with the first solution): on small dense chips it proves the optimum outright, and
+      the exact repair of the *whole* subproblem (CP-SAT, from the lower bound up, not
+      hinted): on small dense chips it proves the optimum outright, and
       where it runs out it still proves a better lower bound (0: skip it); only where
       cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
     * ``polish``: at the bound, the cell polish gives up after ``polish`` x nets moves
@@ -283,7 +284,7 @@ class LNSSolver:
         elif self.squeeze_rounds and squeeze_applies(view):
             routes = self._feasible(view, budget)
         if exact and routes is not None and _latest(routes) > bound:
-            routes, bound, proven = self._exact_whole(problem, sub, routes, bound, budget)
+            routes, bound, proven = self._exact_whole(view, routes, bound, budget)
             if proven and self.polish == 0:
                 return self._result(view, sub, routes, deadline, bound, budget)
         if routes is None:
@@ -323,10 +324,12 @@ class LNSSolver:
             pass
         return got
 
-    def _exact_whole(self, problem, sub, routes, bound, budget):
+    def _exact_whole(self, view, routes, bound, budget):
         """CP-SAT on the whole subproblem with a share of the budget: (routes, bound, proven).
 
-        Not hinted with ``routes`` (kept if CP-SAT finds nothing better): on Suite I's ten
+        Its routes replace ``routes`` where they are not worse in the objective (the first
+        solution's post-pass may have used fewer cells at the same latest arrival). Not
+        hinted with ``routes``: on Suite I's ten
         12/16 files the first solutions of IACA seeds 0-3 as hints saved no deterministic
         time and sometimes cost much (12_12_1 with seed 7's 28: 2.72 s against 1.52 s)."""
         from scheduler.cpsat import CPSATSolver
@@ -335,7 +338,7 @@ class LNSSolver:
         if share <= 0.01:
             return routes, bound, False
         cp = CPSATSolver(seed=self.seed, time_limit=share, wall_cap=self.wall_cap)
-        got = cp.solve(problem, sub)
+        got = cp.solve(view.problem, view.sub)
         self.stats["exact_whole"] = got.status
         try:
             budget.charge(got.work * WORK_PER_SECOND)
@@ -343,8 +346,11 @@ class LNSSolver:
             pass
         if got.bound is not None:
             bound = max(bound, got.bound)
-        if got.routed and got.latest_arrival <= _latest(routes):
-            routes = {d: list(r.route) for d, r in enumerate(got.droplets)}
+        if got.routed:
+            exact = {d: list(r.route) for d, r in enumerate(got.droplets)}
+            if (_objective(view, exact, view.horizon, bound)
+                    <= _objective(view, routes, view.horizon, bound)):
+                routes = exact
         proven = got.routed and got.status == "optimal"
         return routes, bound, proven
 
