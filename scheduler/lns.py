@@ -120,9 +120,17 @@ at the optimum 69 -> 80 of 80; 0.25 before: 16_16_1's CP-SAT needs 2.9-3.2 deter
 and got 2.7)."""
 
 SMALL_GIVE_UP = 0.3
-"""On a small chip, the share of the budget after which the first solution is given up
-(:data:`GIVE_UP` elsewhere): feasibility first's squeeze is fast there and the exact stage
-needs the rest (12_12_3 with IACA seeds 1, 3, 4, 5: 23, 25, 27, 27 -> 21 each)."""
+"""On a small chip (cells x droplets at most ``exact_cells``), the share of the budget after
+which the first solution is given up (:data:`GIVE_UP` elsewhere): feasibility first's squeeze
+is fast there and the exact stage and the LNS need the rest (12_12_3 with IACA seeds 1, 3, 4,
+5: 23, 25, 27, 27 -> 21 each)."""
+
+EXACT_MIN = 1.0
+"""The least deterministic seconds the whole-chip exact stage must be able to get (``exact_share``
+of what SMALL_SHARE leaves) for it to run: Suite I's ten small files need 0.5-3.2 s, and with
+less it rarely finishes and only takes the budget from the LNS (IACA seed 0, summed T of the
+ten files at 0.5 / 1 s of budget: 327 / 309 with the stage, 259 / 257 without it, the first
+solution given up at SMALL_GIVE_UP in both)."""
 
 EXACT_STATE_COST = 20
 """Work units charged per occupancy variable of an exact repair (model building)."""
@@ -262,9 +270,10 @@ class LNSSolver:
             budget = Budget(seconds, self.wall_cap)
         self.stats = {}
         small = view.width * view.height * len(view.droplets) <= self.exact_cells
-        exact = small and self.exact_share > 0
-        # On a small chip the exact stage is the better use of the budget: the first solution
-        # is only its fallback (see SMALL_SHARE and SMALL_GIVE_UP).
+        exact = (small and self.exact_share > 0
+                 and self.exact_share * (1 - SMALL_SHARE) * budget.seconds >= EXACT_MIN)
+        # On a small chip the exact stage is the better use of the budget where it gets enough
+        # (EXACT_MIN): the first solution is only its fallback (SMALL_SHARE, SMALL_GIVE_UP).
         share = min(self.initial_share, SMALL_SHARE) if exact else self.initial_share
         # The first solution may take most of the budget (feasibility first); the scheduler's
         # post-pass stops at ``share`` of it, and the rest goes to the stages below. Should it
@@ -272,7 +281,7 @@ class LNSSolver:
         # routed (12_12_3 with IACA seed 1: the colony's searches spent all 4.5 s and found
         # nothing; now routed, at the optimum 21 by the exact stage).
         first = self.scheduler.solve(problem, sub, budget=budget, post_until=share,
-                                     give_up=SMALL_GIVE_UP if exact else GIVE_UP)
+                                     give_up=SMALL_GIVE_UP if small else GIVE_UP)
         self.first = first
         if first.status == "infeasible":
             return first

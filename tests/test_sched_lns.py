@@ -244,3 +244,17 @@ def test_small_chip_exact_stage_runs_after_feasibility_first():
     assert solver.stats.get("exact_whole") == "optimal"
     assert sol.routed and sol.status == "optimal" and sol.latest_arrival == sol.bound
     assert validate(problem, Solution(problem.name, [sol])) == []
+
+
+def test_small_chip_exact_stage_needs_enough_budget():
+    # Below EXACT_MIN deterministic seconds for CP-SAT the LNS keeps the whole budget.
+    from scheduler import lns
+
+    problem = hard_chip(12, 9101)
+    sub = problem.subproblems[0]
+    seconds = lns.EXACT_MIN / (0.8 * (1 - lns.SMALL_SHARE))
+    for factor, runs in ((0.9, False), (1.1, True)):
+        solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=factor * seconds)
+        sol = solver.solve(problem, sub)
+        assert ("exact_whole" in solver.stats) == runs
+        assert sol.routed and validate(problem, Solution(problem.name, [sol])) == []
