@@ -71,12 +71,20 @@ def main(argv: list[str] | None = None) -> int:
     else:
         rows = [_one(j) for j in jobs]
     saved = Path(args.out).with_suffix(".json")
+    runs = {f"{b:g}": head for b in args.budgets}  # the machine line of each budget's run
     if args.keep and saved.exists():
         old = json.loads(saved.read_text())
         kept = [r for r in old["rows"] if r["budget"] not in args.budgets]
         rows = kept + rows
-        head = f"{head}; budgets {sorted({r['budget'] for r in kept})} from: {old['header']}"
+        # A file from before the per-budget lines: its header's own machine line for all.
+        before = {f"{r['budget']:g}": old["header"].split("; budgets ")[0] for r in kept}
+        before.update(old.get("runs", {}))
+        runs = {**{k: v for k, v in before.items() if float(k) not in args.budgets}, **runs}
         args.budgets = sorted({r["budget"] for r in rows})
+    lines: dict[str, list[str]] = {}
+    for b in sorted(runs, key=float):
+        lines.setdefault(runs[b], []).append(b)
+    head = "; ".join(f"{', '.join(bs)} s: {line}" for line, bs in lines.items())
     optima = cpsat_optima()
     best = {}
     for n in names:
@@ -106,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(out.with_suffix(".md"),
                       f"Summed gap to the best bound over Suite I; {head}\n\n{text}\n")
     atomic_write_text(out.with_suffix(".json"), json.dumps(
-        {"header": head, "best_bound": best, "rows": rows}, indent=1))
+        {"header": head, "runs": runs, "best_bound": best, "rows": rows}, indent=1))
     import matplotlib
 
     matplotlib.use("Agg")

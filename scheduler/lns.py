@@ -27,9 +27,10 @@ re-inserts the freed nets in a new order (a latest one first, the rest shuffled)
 optionally (``exact_size``), the exact CP-SAT model of the freed droplets with the others
 fixed as space-time obstacles (:func:`scheduler.cpsat.repair_result`). On a small chip (cells
 x droplets at most ``exact_cells``) the whole subproblem is handed to CP-SAT once, with most
-of the budget (the first solution, from the scheduler or from feasibility first, is only its
-fallback): that is the exact repair of the largest neighbourhood, and it proves the optimum
-of every 12 x 12 and 16 x 16 Suite I chip within the default budget.
+of the budget where that is enough (:data:`EXACT_MIN`; the first solution, from the
+scheduler or from feasibility first, is only its fallback): that is the exact repair of the
+largest neighbourhood, and it proves the optimum of every 12 x 12 and 16 x 16 Suite I chip
+within the default budget.
 
 Squeeze: a move beside the neighbourhoods (:mod:`scheduler.squeeze`, after MAPF-LNS2):
 re-route the droplets that arrive last to arrive a cycle earlier *through* the others'
@@ -37,15 +38,15 @@ zones, then repair the collisions by freeing and re-routing a colliding droplet 
 near it until none is left (a legal routing, one cycle faster) or its rounds run out.
 
 Feasibility first: when the prioritised pass finds no solution by the deadline within
-:data:`GIVE_UP` of the budget, the squeeze builds one from none (every droplet waiting at
-its source, then all routed through each other by the deadline and the collisions
-repaired, as MAPF-LNS2 starts); where the squeeze does not apply or fails, the repairs'
-router routes a relaxed horizon and the same search minimises the number of late droplets
-first. Every answer carries the lower bound and the search stops as soon as the latest
-arrival meets it, after a *cell polish* (:mod:`scheduler.polish`): each net, then a net and
-the nets whose routes come close, 3-pin nets included, re-routed by space-time A* where a
-cycle on a cell no other route uses costs extra, by the latest arrival, kept when the
-objective is not worse.
+:data:`GIVE_UP` of the budget (:data:`SMALL_GIVE_UP` on a small chip), the squeeze builds
+one from none (every droplet waiting at its source, then all routed through each other by
+the deadline and the collisions repaired, as MAPF-LNS2 starts); where the squeeze does not
+apply or fails, the repairs' router routes a relaxed horizon and the same search minimises
+the number of late droplets first. Every answer carries the lower bound and the search stops
+as soon as the latest arrival meets it, after a *cell polish* (:mod:`scheduler.polish`):
+each net, then a net and the nets whose routes come close, 3-pin nets included, re-routed by
+space-time A* where a cycle on a cell no other route uses costs extra, by the latest
+arrival, kept when the objective is not worse.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.astar import AStarRouter
@@ -101,7 +102,7 @@ updates, charged after the call, come on top)."""
 GIVE_UP = 0.8
 """The share of the budget after which the first solution is given up (the scheduler's
 forward and reversed searches and its last forward retry all stop there): the rest goes
-to feasibility first."""
+to feasibility first (:data:`SMALL_GIVE_UP` on a small chip)."""
 
 FEASIBLE_ROUNDS = 3000
 """The squeeze rounds of feasibility first (:meth:`LNSSolver._feasible`): on 12_12_3, where
@@ -120,10 +121,10 @@ at the optimum 69 -> 80 of 80; 0.25 before: 16_16_1's CP-SAT needs 2.9-3.2 deter
 and got 2.7)."""
 
 SMALL_GIVE_UP = 0.3
-"""On a small chip (cells x droplets at most ``exact_cells``), the share of the budget after
-which the first solution is given up (:data:`GIVE_UP` elsewhere): feasibility first's squeeze
-is fast there and the exact stage and the LNS need the rest (12_12_3 with IACA seeds 1, 3, 4,
-5: 23, 25, 27, 27 -> 21 each)."""
+"""On a small chip (cells x droplets at most ``exact_cells``) that the squeeze applies to, the
+share of the budget after which the first solution is given up (:data:`GIVE_UP` elsewhere):
+feasibility first's squeeze is fast there and the exact stage and the LNS need the rest
+(12_12_3 with IACA seeds 1, 3, 4, 5: 23, 25, 27, 27 -> 21 each)."""
 
 EXACT_MIN = 1.0
 """The least deterministic seconds the whole-chip exact stage must be able to get (``exact_share``
@@ -143,7 +144,8 @@ class LNSSolver:
 
     * ``time_limit``: the work budget per subproblem in reference seconds (None: the
       scheduler's ``time_limit``); the first solution may take all of it, but the scheduler's
-      post-pass stops at ``initial_share`` of it (0.45: with the squeeze, the rest does more
+      post-pass stops at ``initial_share`` of it (:data:`SMALL_SHARE` on a small chip where
+      the exact stage runs; 0.45: with the squeeze, the rest does more
       than the post-pass; 0.6 before it: Suite I's twelve 24/32 files 540 -> 528 with IACA,
       539 -> 532 with A*, and no worse on 24 fresh ``hard_chip`` s);
     * ``wall_cap``: a wall-clock safety net in seconds (None: off), reported when it fires;
@@ -157,7 +159,8 @@ class LNSSolver:
       the exact repair of the *whole* subproblem (CP-SAT, from the lower bound up, not
       hinted): on small dense chips it proves the optimum outright, and
       where it runs out it still proves a better lower bound (0: skip it); only where
-      cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share);
+      cells x droplets is at most ``exact_cells`` (larger models rarely finish in a share)
+      and the share is at least :data:`EXACT_MIN` deterministic seconds;
     * ``polish``: at the bound, the cell polish gives up after ``polish`` x nets moves
       without a gain, and this many LNS rounds without one follow (0: stop at once);
     * ``polish_work``: the work at the bound (the polish and the rounds after it) is at most
@@ -245,7 +248,7 @@ class LNSSolver:
             params["router"] = AStarRouter()
             self._repairer = PrioritizedScheduler(**params)
         self.name = f"{scheduler.router.name}+lns"
-        self.stats: dict[str, int] = {}
+        self.stats: dict[str, int | str] = {}
         self.first: SubproblemSolution | None = None
         """The scheduler's solution the last ``solve`` started from."""
 
@@ -270,6 +273,7 @@ class LNSSolver:
             budget = Budget(seconds, self.wall_cap)
         self.stats = {}
         small = view.width * view.height * len(view.droplets) <= self.exact_cells
+        fast = self.squeeze_rounds > 0 and squeeze_applies(view)  # feasibility first's squeeze
         exact = (small and self.exact_share > 0
                  and self.exact_share * (1 - SMALL_SHARE) * budget.seconds >= EXACT_MIN)
         # On a small chip the exact stage is the better use of the budget where it gets enough
@@ -281,7 +285,7 @@ class LNSSolver:
         # routed (12_12_3 with IACA seed 1: the colony's searches spent all 4.5 s and found
         # nothing; now routed, at the optimum 21 by the exact stage).
         first = self.scheduler.solve(problem, sub, budget=budget, post_until=share,
-                                     give_up=SMALL_GIVE_UP if small else GIVE_UP)
+                                     give_up=SMALL_GIVE_UP if small and fast else GIVE_UP)
         self.first = first
         if first.status == "infeasible":
             return first
@@ -290,7 +294,7 @@ class LNSSolver:
         routes = None
         if first.routed:
             routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
-        elif self.squeeze_rounds and squeeze_applies(view):
+        elif fast:
             routes = self._feasible(view, budget)
         if exact and routes is not None and _latest(routes) > bound:
             routes, bound, proven = self._exact_whole(view, routes, bound, budget)
@@ -344,7 +348,7 @@ class LNSSolver:
         from scheduler.cpsat import CPSATSolver
 
         share = self.exact_share * budget.left / WORK_PER_SECOND
-        if share <= 0.01:
+        if share < EXACT_MIN:
             return routes, bound, False
         cp = CPSATSolver(seed=self.seed, time_limit=share, wall_cap=self.wall_cap)
         got = cp.solve(view.problem, view.sub)

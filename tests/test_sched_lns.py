@@ -252,9 +252,26 @@ def test_small_chip_exact_stage_needs_enough_budget():
 
     problem = hard_chip(12, 9101)
     sub = problem.subproblems[0]
-    seconds = lns.EXACT_MIN / (0.8 * (1 - lns.SMALL_SHARE))
+    share = LNSSolver(PrioritizedScheduler(AStarRouter())).exact_share
+    seconds = lns.EXACT_MIN / (share * (1 - lns.SMALL_SHARE))
     for factor, runs in ((0.9, False), (1.1, True)):
         solver = LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=factor * seconds)
         sol = solver.solve(problem, sub)
         assert ("exact_whole" in solver.stats) == runs
         assert sol.routed and validate(problem, Solution(problem.name, [sol])) == []
+
+
+def test_exact_stage_keeps_the_routes_it_does_not_beat():
+    # CP-SAT's routes replace the current ones only where not worse in the LNS objective.
+    from scheduler.budget import Budget
+
+    problem = hard_chip(12, 9102)
+    sub = problem.subproblems[0]
+    view = TimeExpandedView(problem, sub)
+    first = PrioritizedScheduler(AStarRouter()).solve(problem, sub)
+    routes = {d: list(r.route) for d, r in enumerate(first.droplets)}
+    solver = LNSSolver(PrioritizedScheduler(AStarRouter()))
+    got, bound, _ = solver._exact_whole(view, routes, first.bound or 0, Budget(4.0))
+    key = _objective(view, got, view.horizon, bound)
+    assert key <= _objective(view, routes, view.horizon, bound)
+    assert got is routes or key[1] <= first.latest_arrival
