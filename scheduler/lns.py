@@ -273,7 +273,7 @@ class LNSSolver:
             budget = Budget(seconds, self.wall_cap)
         self.stats = {}
         small = view.width * view.height * len(view.droplets) <= self.exact_cells
-        fast = self.squeeze_rounds > 0 and squeeze_applies(view)  # feasibility first's squeeze
+        fast = self._squeezable(view)  # feasibility first's squeeze can build a routing
         exact = (small and self.exact_share > 0
                  and self.exact_share * (1 - SMALL_SHARE) * budget.seconds >= EXACT_MIN)
         # On a small chip the exact stage is the better use of the budget where it gets enough
@@ -316,14 +316,16 @@ class LNSSolver:
         routes = self._search(view, routes, deadline, bound, budget)
         return self._result(view, sub, routes, deadline, bound, budget)
 
+    def _squeezable(self, view: TimeExpandedView) -> bool:
+        """May the squeeze run on ``view`` (rounds on, no 3-pin net or waste reservoir)?"""
+        return self.squeeze_rounds > 0 and squeeze_applies(view)
+
     def _feasible(self, view: TimeExpandedView, budget: Budget) -> Routes | None:
         """A legal routing by the deadline from none (MAPF-LNS2's start): every droplet waits
         at its source, then the squeeze routes them all through the others' zones by the
         deadline and repairs the collisions; None if it cannot by FEASIBLE_UNTIL of the budget."""
         wait = {d: [drop.source] * (view.horizon + 2) for d, drop in enumerate(view.droplets)}
-        res = Reservations(view)
-        for d, r in wait.items():
-            res.reserve(d, r)
+        res = _holding(view, wait)
         rng = np.random.default_rng(self.seed)
         try:
             got = squeeze(view, res, wait, view.horizon, budget.until(FEASIBLE_UNTIL), rng,
@@ -381,7 +383,7 @@ class LNSSolver:
             )
             return out
         out.routed, out.status = True, "feasible"
-        if max(len(r) - 1 for r in routes.values()) == bound:
+        if _latest(routes) == bound:
             out.status = "optimal"
         for d, drop in enumerate(view.droplets):
             out.droplets.append(DropletRoute(drop.net.name, drop.source, drop.sink, routes[d]))
@@ -396,9 +398,7 @@ class LNSSolver:
         rng = np.random.default_rng(self.seed)
         units = units_of(view)
         unit_of = {d: u for u in units for d in u.droplets}
-        res = Reservations(view)
-        for d, r in routes.items():
-            res.reserve(d, r)
+        res = _holding(view, routes)
         key = _objective(view, routes, deadline, bound)
         weights = np.ones(len(NEIGHBOURHOODS))
         ops = np.ones(2)  # repair by the router, by CP-SAT
@@ -406,7 +406,7 @@ class LNSSolver:
         stale = 0
         polished = False
         seen = 0  # the reservation work charged so far (the first reserves included)
-        squeezable = self.squeeze_rounds > 0 and squeeze_applies(view)
+        squeezable = self._squeezable(view)
         since, tried = 0, None  # rounds since the last squeeze, the latest arrival it tried
         while len(units) > 1:
             if (squeezable and key[0] == 0 and key[1] > bound
@@ -672,6 +672,14 @@ class LNSSolver:
                 alone.hold(d, drop.source)
         return self._repairer.route_unit(view, alone, u, view.horizon, budget)
 
+
+
+def _holding(view: TimeExpandedView, routes: Routes) -> Reservations:
+    """Reservations of ``view`` holding every route of ``routes``."""
+    res = Reservations(view)
+    for d, r in routes.items():
+        res.reserve(d, r)
+    return res
 
 
 def _latest(routes: Routes) -> int:

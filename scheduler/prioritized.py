@@ -639,7 +639,6 @@ class PrioritizedScheduler:
                     best, order, _ = self._search(
                         view, units, order, deadline, rng, self.max_restarts, forward
                     )
-                    self._budget = budget
             if best is not None and self.post_pass:
                 self._budget = budget if post_until is None else budget.until(post_until)
                 best, order = self._improve(view, units, order, best, rng, rview, bound)

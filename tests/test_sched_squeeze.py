@@ -225,9 +225,9 @@ def test_weighted_collisions_count_each_zone_one_plus_its_weight(seed):
     # Collisions on purpose: every droplet routed alone on the chip.
     routes = {d: astar(view, Reservations(view), d, drop.source, 0, Goal(drop.sink),
                        view.horizon) for d, drop in enumerate(view.droplets)}
-    assert (collisions(_reserved(view, routes), positions(routes, view.horizon + 2)) > 0).any()
     res = _reserved(view, routes)
     pos = positions(routes, view.horizon + 2)
+    assert (collisions(res, pos) > 0).any()
     weight = rng.integers(0, 5, size=res.zone.shape).astype(res.zone.dtype)
     got = collisions(res, pos, weight)
     # By hand, cycle by cycle and droplet by droplet.
