@@ -95,6 +95,12 @@ SQUEEZE_STALE = 5
 """LNS rounds without a gain before a new latest arrival is squeezed: while the rounds
 still gain (on a 48 x 48 chip far above its bound they gain cheaply) they go on."""
 
+SQUEEZE_GROW = 4
+"""A squeeze that fails doubles the rounds (and patience) of the next, up to this factor; one
+that succeeds resets them: on a dense chip the last cycles need long squeezes, the early ones
+short ones (Suite I's twelve 24/32 files and 48_48_2/6, seeds 0-3, summed latest arrival
+676.0 -> 672.75 with IACA, 677.0 -> 672.75 with A*; factors 4, 8 and 16 gave the same)."""
+
 SQUEEZE_SHARE = 0.5
 """The most of the budget left that one call's squeezes may take (their reservation
 updates, charged after the call, come on top)."""
@@ -408,14 +414,15 @@ class LNSSolver:
         seen = 0  # the reservation work charged so far (the first reserves included)
         squeezable = self._squeezable(view)
         since, tried = 0, None  # rounds since the last squeeze, the latest arrival it tried
+        effort = 1  # the next squeeze's rounds, in squeeze_rounds (SQUEEZE_GROW)
         while len(units) > 1:
             if (squeezable and key[0] == 0 and key[1] > bound
                     and (key[1] != tried and stale >= SQUEEZE_STALE
                          or since >= self.squeeze_every)):
                 # A new latest arrival, or enough rounds since the last try moved the routes.
                 since, before = 0, key[1]
-                routes, key, out = self._squeeze(view, res, routes, key, deadline, bound,
-                                                 budget, rng)
+                routes, key, out, effort = self._squeeze(view, res, routes, key, deadline,
+                                                         bound, budget, rng, effort)
                 # A call that gained is followed by another as soon as the rounds stall, with
                 # a new share of what is left; one that did not, only after squeeze_every
                 # rounds or at a new latest arrival. (Resetting ``stale`` after a gain made
@@ -497,23 +504,27 @@ class LNSSolver:
                 break
         return routes
 
-    def _squeeze(self, view, res, routes, key, deadline, bound, budget, rng):
+    def _squeeze(self, view, res, routes, key, deadline, bound, budget, rng, effort):
         """Squeezes (:mod:`scheduler.squeeze`) to one cycle below the latest arrival, again
-        after each success: (routes, key, whether the whole budget is spent); ``res`` holds
-        the routes returned."""
+        after each success, of ``effort`` x ``squeeze_rounds`` rounds: (routes, key, whether
+        the whole budget is spent, the next effort); ``res`` holds the routes returned."""
         # At most a share of what is left, so that the rounds between get their turn too.
         mine = budget.share(SQUEEZE_SHARE)
         while key[1] > bound:
             self.stats["squeeze"] = self.stats.get("squeeze", 0) + 1
+            rounds = self.squeeze_rounds * effort
             try:
-                got = squeeze(view, res, routes, key[1] - 1, mine, rng, self.squeeze_rounds)
+                got = squeeze(view, res, routes, key[1] - 1, mine, rng, rounds,
+                              rounds * 2 // 5)  # the squeeze's own patience, 60 of 150
             except OutOfBudget:
-                return routes, key, budget.exhausted
+                return routes, key, budget.exhausted, effort
             if got is None:
+                effort = min(2 * effort, SQUEEZE_GROW)
                 break
+            effort = 1
             self.stats["squeezed"] = self.stats.get("squeezed", 0) + 1
             routes, key = got, _objective(view, got, deadline, bound)
-        return routes, key, False
+        return routes, key, False, effort
 
     def _repair(
         self,

@@ -240,3 +240,35 @@ def test_weighted_collisions_count_each_zone_one_plus_its_weight(seed):
         assert got[d] == want
     assert np.array_equal(collisions(res, pos, np.zeros_like(weight)), collisions(res, pos))
     assert np.array_equal(got > 0, collisions(res, pos) > 0)
+
+
+def test_a_failed_squeeze_makes_the_next_one_longer(monkeypatch):
+    """After a squeeze that fails, the next gets twice the rounds and patience (up to
+    SQUEEZE_GROW times); after one that succeeds, the base again; after one that ran out of
+    its share of the budget, as many."""
+    import scheduler.lns as lns
+
+    base, failed, grown = 150, 0, 0
+    for seed in range(1, 4):
+        calls = []
+
+        def recorded(view, res, routes, target, budget, rng, rounds, patience=60):
+            calls.append([rounds, patience, "out of budget"])
+            got = squeeze(view, res, routes, target, budget, rng, rounds, patience)
+            calls[-1][2] = got is not None
+            return got
+
+        monkeypatch.setattr(lns, "squeeze", recorded)
+        problem = hard_chip(16, seed)
+        LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=1.0, exact_share=0,
+                  seed=seed).solve(problem, problem.subproblems[0])
+        assert calls and calls[0][0] == base
+        for (rounds, patience, ok), (nxt, _, _) in zip(calls, calls[1:]):
+            assert patience == rounds * 2 // 5
+            if ok == "out of budget":  # of its share: the next one is as long
+                assert nxt == rounds
+                continue
+            assert nxt == (base if ok else min(2 * rounds, lns.SQUEEZE_GROW * base))
+            failed += not ok
+        grown += max(r for r, _, _ in calls) > base
+    assert failed and grown  # the rule was exercised
