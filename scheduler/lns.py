@@ -184,7 +184,8 @@ class LNSSolver:
       one cycle below the latest arrival, through collisions that are then repaired; 0:
       never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
       again every ``squeeze_every`` rounds; one call's squeezes take at most
-      :data:`SQUEEZE_SHARE` of the budget left. Subproblems with a 3-pin net or a net bound
+      :data:`SQUEEZE_SHARE` of the budget left; after a failed squeeze the next one has
+      twice the rounds, up to :data:`SQUEEZE_GROW` times. Subproblems with a 3-pin net or a net bound
       for a waste reservoir are not squeezed. 0 also turns off feasibility first's squeeze
       (:meth:`_feasible`).
     """
