@@ -73,8 +73,8 @@ from scheduler.prioritized import (
     routes_conflict,
     units_of,
 )
+from scheduler.squeeze import PATIENCE, squeeze
 from scheduler.squeeze import applies as squeeze_applies
-from scheduler.squeeze import squeeze
 from scheduler.view import Reservations, TimeExpandedView, positions
 
 __all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "REPAIR_ROUTERS", "LNSSolver"]
@@ -185,9 +185,9 @@ class LNSSolver:
       never), tried once a new latest arrival has stood :data:`SQUEEZE_STALE` rounds, and
       again every ``squeeze_every`` rounds; one call's squeezes take at most
       :data:`SQUEEZE_SHARE` of the budget left; after a failed squeeze the next one has
-      twice the rounds, up to :data:`SQUEEZE_GROW` times. Subproblems with a 3-pin net or a net bound
-      for a waste reservoir are not squeezed. 0 also turns off feasibility first's squeeze
-      (:meth:`_feasible`).
+      twice the rounds and patience, up to :data:`SQUEEZE_GROW` times. Subproblems with a
+      3-pin net or a net bound for a waste reservoir are not squeezed. 0 also turns off
+      feasibility first's squeeze (:meth:`_feasible`).
     """
 
     def __init__(
@@ -513,10 +513,9 @@ class LNSSolver:
         mine = budget.share(SQUEEZE_SHARE)
         while key[1] > bound:
             self.stats["squeeze"] = self.stats.get("squeeze", 0) + 1
-            rounds = self.squeeze_rounds * effort
             try:
-                got = squeeze(view, res, routes, key[1] - 1, mine, rng, rounds,
-                              rounds * 2 // 5)  # the squeeze's own patience, 60 of 150
+                got = squeeze(view, res, routes, key[1] - 1, mine, rng,
+                              self.squeeze_rounds * effort, PATIENCE * effort)
             except OutOfBudget:
                 return routes, key, budget.exhausted, effort
             if got is None:

@@ -54,7 +54,8 @@ from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.view import Reservations, TimeExpandedView, positions
 
-__all__ = ["PENALTY", "ROUND_WORK", "WEIGHT_CAP", "applies", "collisions", "squeeze"]
+__all__ = ["PATIENCE", "PENALTY", "ROUND_WORK", "WEIGHT_CAP", "applies", "collisions",
+           "squeeze"]
 
 Routes = dict[int, list[Cell]]
 
@@ -69,6 +70,9 @@ and the collision count (0.3-0.5 ms a round on Suite I's 24 x 24 and 32 x 32 chi
 
 SIZE = 3
 """The most droplets freed with a colliding one in a round (1 to this many, at random)."""
+
+PATIENCE = 60
+"""Rounds without fewer collisions after which a squeeze gives up (by default)."""
 
 RADIUS = 2
 """Droplets within this many cells (Chebyshev) of a colliding one at one cycle are its
@@ -122,7 +126,7 @@ def squeeze(
     budget: Budget,
     rng: np.random.Generator,
     rounds: int = 150,
-    patience: int = 60,
+    patience: int = PATIENCE,
 ) -> Routes | None:
     """A legal routing with latest arrival at most ``target``, or None (module doc): at
     most ``rounds`` rounds, and none after ``patience`` rounds without fewer collisions.

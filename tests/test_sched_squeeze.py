@@ -252,7 +252,8 @@ def test_a_failed_squeeze_makes_the_next_one_longer(monkeypatch):
     for seed in range(1, 4):
         calls = []
 
-        def recorded(view, res, routes, target, budget, rng, rounds, patience=60):
+        def recorded(view, res, routes, target, budget, rng, rounds, patience=60,
+                     calls=calls):
             calls.append([rounds, patience, "out of budget"])
             got = squeeze(view, res, routes, target, budget, rng, rounds, patience)
             calls[-1][2] = got is not None
@@ -263,7 +264,7 @@ def test_a_failed_squeeze_makes_the_next_one_longer(monkeypatch):
         LNSSolver(PrioritizedScheduler(AStarRouter()), time_limit=1.0, exact_share=0,
                   seed=seed).solve(problem, problem.subproblems[0])
         assert calls and calls[0][0] == base
-        for (rounds, patience, ok), (nxt, _, _) in zip(calls, calls[1:]):
+        for (rounds, patience, ok), (nxt, _, _) in zip(calls, calls[1:], strict=False):
             assert patience == rounds * 2 // 5
             if ok == "out of budget":  # of its share: the next one is as long
                 assert nxt == rounds
