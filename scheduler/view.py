@@ -302,6 +302,8 @@ class Reservations:
         self._pts: dict[int, tuple] = {}
         self._used: dict[Cell, int] = {}
         """How many routes (holds aside) visit each cell, kept by reserve and release."""
+        self.used_counts = np.zeros((view.width, view.height), dtype=np.int32)
+        """The same as an array (``used_counts[x, y]``, 0 where no route goes): read only."""
         self.work = 0
         """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
         of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
@@ -411,9 +413,10 @@ class Reservations:
         self.routes[d] = list(route)
         self.parked[d] = park
         if len(route) > 1:
-            used = self._used
+            used, counts = self._used, self.used_counts
             for c in {tuple(c) for c in route}:
                 used[c] = used.get(c, 0) + 1
+                counts[c] += 1
         self._apply(route, +1, park, d)
 
     def hold(self, d: int, cell: Cell) -> None:
@@ -425,8 +428,9 @@ class Reservations:
         route = self.routes.pop(d)
         park = self.parked.pop(d)
         if len(route) > 1:
-            used = self._used
+            used, counts = self._used, self.used_counts
             for c in {tuple(c) for c in route}:
+                counts[c] -= 1
                 if used[c] == 1:
                     del used[c]
                 else:

@@ -39,6 +39,7 @@ import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from dmfb.model import Cell
 from scheduler.base import Goal
@@ -205,215 +206,164 @@ def cheapest_route(
     1 and each cycle in a zone counted by ``soft_zone[t, x, y]`` costs ``penalty`` more per
     count (parking in one: its cycles' worth up to the deadline, a zone that never ends 100
     times more): the cost :func:`scheduler.astar.astar` minimises with ``soft_zone``, found
-    by one min-plus sweep per cycle. None if there is no route."""
+    by one min-plus sweep per cycle (:func:`_min_plus`, compiled). None if there is no route."""
     w, h = view.width, view.height
     spent = _check(view, res, d, goal, "cheapest_route", t0, deadline)
     if spent is None:
         return None
-    pool: _Layers | None = None
     try:
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
             return None
-        last = len(col) - 1
+        if start == goal.cell:
+            return [start] if col[min(t0, len(col) - 1)] else None
         zlast = soft_zone.shape[0] - 1
         sx, sy = goal.cell
-        x0, y0 = start
         # park[t]: holding the sink from cycle t to the deadline, then 100 x the zone that
         # never ends (A*'s accounting, so that both find routes of one cost).
         zs = soft_zone[np.minimum(np.arange(deadline + 1), zlast), sx, sy].astype(np.int64)
         forever = int(soft_zone[zlast, sx, sy]) * penalty * 100
         park = np.cumsum(zs[::-1])[::-1] * penalty + forever
-        big = np.int32(1 << 30)
-        through = _through(view, goal.cell)
-        if start == goal.cell:
-            return [start] if col[min(t0, last)] else None
-        # The costs of a cycle on the padded grid, flattened (row stride hp): the four
-        # neighbours of flat cell k are k -+ 1 and k -+ hp, so a sweep is a few ufuncs over
-        # one contiguous run [lo, hi) of cells (numpy is several times slower on the strided
-        # 2-d slices). The run holds border cells too; they stay closed, so always big.
-        hp = h + 2
-        lo, hi = hp + 1, w * hp + h + 1
-        pool = _Layers((w + 2) * hp)
-        cur = pool.take()
-        cur.fill(big)
-        cur[(x0 + 1) * hp + y0 + 1] = int(soft_zone[min(t0, zlast), x0, y0]) * penalty
-        layers = [cur.reshape(w + 2, hp)[1:-1, 1:-1]]
-        ks = (sx + 1) * hp + sy + 1 - lo
-        best, best_t = big, None
-        # A zone of one slice (the cell polish's) costs the same every cycle: one step array.
-        fixed = _run(1 + soft_zone[0].astype(np.int32) * penalty, lo, hi, 1) if zlast == 0 \
-            else None
-        # Else the step costs of the swept rows, written each cycle into one padded buffer
-        # (borders 1, as _run pads them; a closed border is big whatever its step).
-        steps = None if fixed is not None else np.ones((w + 2, hp), dtype=np.int32)
-        low = np.empty(hi - lo, dtype=np.int32)
-        closed = _Closed(res, d, through, lo, hi, big)
-        for t in range(t0 + 1, deadline + 1):
-            if t - t0 >= best:
-                break  # every later arrival costs at least its cycles
-            # Only the rows within t - t0 moves of the start can be reached: the sweep runs
-            # over them (every other cell of the layer is big, as the full sweep leaves it).
-            xa, xb = max(0, x0 - (t - t0)), min(w - 1, x0 + (t - t0))
-            a, b = (xa + 1) * hp + 1, (xb + 1) * hp + h + 1
-            win = low[a - lo : b - lo]
-            np.minimum(cur[a:b], cur[a - 1 : b - 1], out=win)
-            np.minimum(win, cur[a + 1 : b + 1], out=win)
-            np.minimum(win, cur[a - hp : b - hp], out=win)
-            np.minimum(win, cur[a + hp : b + hp], out=win)
-            spent += _W_DP + w * h // _CELLS_DP
-            if steps is None:
-                step = fixed[a - lo : b - lo]
-            else:
-                rows = steps[1 + xa : 2 + xb, 1:-1]
-                rows[...] = soft_zone[min(t, zlast), xa : xb + 1]
-                rows *= penalty
-                rows += 1
-                step = steps.reshape(-1)[a:b]
-            if xa <= sx <= xb and low[ks] < big and col[min(t, last)]:
-                total = int(low[ks]) + 1 + int(zs[t] * penalty + park[t])
-                if total < best:
-                    best, best_t = total, t
-            # low + step where open and reached, else big (a finite cost stays far below big,
-            # so the clip leaves it alone).
-            # Computed in ``low`` (in cache), then copied once into the kept layer.
-            np.maximum(win, closed.at(t, xa, xb), out=win)
-            np.add(win, step, out=win)
-            np.minimum(win, big, out=win)
-            if win.min() >= big:
-                break
-            new = pool.take()
-            new[:a] = big
-            new[b:] = big
-            new[a:b] = win
-            cur = new
-            layers.append(new.reshape(w + 2, hp)[1:-1, 1:-1])
-        if best_t is None:
+        off = np.ones((w + 2, h + 2), dtype=np.bool_)  # the border and what ``through`` bars
+        off[1:-1, 1:-1] = ~_through(view, goal.cell)
+        # What the reservations close: nothing (the squeeze's), the zone counts, or the
+        # masks of a droplet with a net-mate or waste partner (some zones do not count).
+        if not res.routes:
+            mode, closed = _OPEN, res.zone
+        elif not view.may_be_exempt(d):
+            mode, closed = _ZONE, res.zone
+        else:
+            mode, closed = _MASK, res.allowed_masks(d)
+        layers = _buffer(deadline - t0 + 1, (w + 2) * (h + 2))
+        soft = np.ascontiguousarray(soft_zone)
+        best_t, sweeps = _min_plus(soft, penalty, off.reshape(-1), closed, mode, t0, deadline,
+                                   start[0], start[1], sx, sy, np.ascontiguousarray(col), zs,
+                                   park, layers)
+        spent += (_W_DP + w * h // _CELLS_DP) * sweeps
+        if best_t < 0:
             return None
         spent += _W_BACK * (best_t - t0)
-        return _cost_back(res, layers[: best_t - t0], goal.cell, soft_zone, penalty, t0)
+        path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
+                          res.used_counts)
+        return [(int(x), int(y)) for x, y in path]
     finally:
-        if pool is not None:
-            pool.close()
         if stats is not None:
             stats.sweep_units += spent
 
 
-def _run(a: np.ndarray, lo: int, hi: int, border) -> np.ndarray:
-    """The cells ``lo..hi-1`` of ``a[..., x, y]`` padded by one cell of ``border`` and
-    flattened (the layout of :func:`cheapest_route`'s sweeps)."""
-    w, h = a.shape[-2:]
-    out = np.full(a.shape[:-2] + (w + 2, h + 2), border, dtype=a.dtype)
-    out[..., 1:-1, 1:-1] = a
-    return out.reshape(a.shape[:-2] + (-1,))[..., lo:hi]
+_OPEN, _ZONE, _MASK = 0, 1, 2
+"""How :func:`_min_plus` reads ``closed``: nothing closed, closed where the zone count is
+not 0, closed where the allowed mask is False."""
 
+_BIG = 1 << 30
+"""The cost of an unreachable state (a finite cost stays far below it)."""
 
-class _Closed:
-    """``at(t)``: ``big`` on the cells droplet ``d`` may not enter at cycle ``t`` (closed by
-    the reservations, off ``through`` or on the border), 0 elsewhere, int32 in
-    :func:`_run`'s layout, written into one buffer (read it before the next call). A
-    ``maximum`` with it closes the cells: a masked copy is several times slower."""
-
-    def __init__(self, res: Reservations, d: int, through: np.ndarray, lo: int, hi: int,
-                 big: np.int32):
-        self.res, self.d, self.big = res, d, big
-        w, h = through.shape
-        self.off = _run(~through, lo, hi, True)
-        # Without reservations (the squeeze's) nothing more is closed.
-        self.fixed = not res.routes
-        self.buf = np.ones((w + 2) * (h + 2), dtype=bool)
-        self.inner = self.buf.reshape(w + 2, h + 2)[1:-1, 1:-1]
-        self.run = self.buf[lo:hi]
-        self.out = np.multiply(self.off, big, dtype=np.int32)
-
-    def at(self, t: int, xa: int, xb: int) -> np.ndarray:
-        """The closed cells at cycle ``t`` on rows ``xa..xb`` (their part of the run; read
-        only, valid until the next call)."""
-        h = self.inner.shape[1]
-        # The run's part: flat (xa + 1) * (h + 2) + 1 ... (xb + 1) * (h + 2) + h, less lo.
-        a, b = xa * (h + 2), xb * (h + 2) + h
-        if self.fixed:
-            return self.out[a:b]
-        self.res.closed_into(self.d, t, self.inner[xa : xb + 1], slice(xa, xb + 1))
-        run, out = self.run[a:b], self.out[a:b]
-        np.logical_or(run, self.off[a:b], out=run)
-        # 0/1 to 0/big in two same-type passes (a bool times int32 pass is slower).
-        np.copyto(out, run.view(np.uint8), casting="unsafe")
-        np.multiply(out, self.big, out=out)
-        return out
-
-
-_POOL = threading.local()
-"""Per thread: cost layers kept between :func:`cheapest_route` calls (fresh arrays of a big
-chip's size cost more in page faults than the sweep that fills them)."""
-_POOL_BYTES = 64 << 20
+_BUFFERS = threading.local()
+"""Per thread: the cost layers kept between :func:`cheapest_route` calls (fresh arrays of a
+big chip's size cost more in page faults than the sweeps that fill them)."""
+_BUFFER_BYTES = 64 << 20
 """At most this many bytes of layers kept."""
 
 
-class _Layers:
-    """The cost layers of one :func:`cheapest_route` call: flat padded arrays of ``size``
-    int32, the first ones taken from the thread's pool."""
-
-    def __init__(self, size: int):
-        pool = getattr(_POOL, "layers", None)
-        if getattr(_POOL, "busy", False):
-            pool = None  # a nested call (none today) gets fresh arrays
-        elif pool is None or pool[0] != size:
-            pool = _POOL.layers = (size, [])
-        self.size = size
-        self.pool = None if pool is None else pool[1]
-        self.keep = _POOL_BYTES // (4 * size)
-        self.used = 0
-        if self.pool is not None:
-            _POOL.busy = True
-
-    def take(self) -> np.ndarray:
-        """A layer to fill (its old contents are garbage)."""
-        pool, k = self.pool, self.used
-        self.used += 1
-        if pool is None:
-            return np.empty(self.size, dtype=np.int32)
-        if k < len(pool):
-            return pool[k]
-        arr = np.empty(self.size, dtype=np.int32)
-        if len(pool) < self.keep:
-            pool.append(arr)
-        return arr
-
-    def close(self) -> None:
-        """The call is over: its layers may be reused."""
-        if self.pool is not None:
-            _POOL.busy = False
-            self.pool = None
+def _buffer(cycles: int, cells: int) -> np.ndarray:
+    """A ``cycles x cells`` int32 array to fill (old contents are garbage)."""
+    buf = getattr(_BUFFERS, "layers", None)
+    if buf is not None and buf.shape[1] == cells and buf.shape[0] >= cycles:
+        return buf[:cycles]
+    arr = np.empty((cycles, cells), dtype=np.int32)
+    if arr.nbytes <= _BUFFER_BYTES:
+        _BUFFERS.layers = arr
+    return arr
 
 
-def _cost_back(
-    res: Reservations, layers: list[np.ndarray], sink: Cell, soft_zone: np.ndarray,
-    penalty: int, t0: int,
-) -> list[Cell]:
-    """The cheapest route through the cost ``layers`` (cycles ``t0..``), ending at ``sink``."""
-    used = res.used_cells()
-    zlast = soft_zone.shape[0] - 1
-    out = [sink]
-    x, y = sink
-    # The sink's predecessor: any cheapest neighbour in the last layer.
-    target = None
-    for k in range(len(layers) - 1, -1, -1):
-        layer = layers[k]
-        w, h = layer.shape
-        if target is None:
-            cands = [(x + dx, y + dy) for dx, dy in STEPS
-                     if 0 <= x + dx < w and 0 <= y + dy < h]
-            low = min(int(layer[c]) for c in cands)
-            picks = [c for c in cands if int(layer[c]) == low]
-        else:
-            picks = [(x + dx, y + dy) for dx, dy in STEPS
-                     if 0 <= x + dx < w and 0 <= y + dy < h
-                     and int(layer[x + dx, y + dy]) == target]
-        best = next((c for c in picks if c in used), picks[0])
-        x, y = best
-        out.append(best)
-        t = t0 + k
-        target = int(layer[x, y]) - 1 - int(soft_zone[min(t, zlast), x, y]) * penalty
-    out.reverse()
-    return out
+@njit(cache=True, nogil=True)
+def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, col, zs, park,
+              out):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
+    """The sweeps of :func:`cheapest_route` into ``out[k]`` (cycle ``t0 + k``, the padded
+    grid flattened, row stride ``h + 2``): (the cheapest arrival cycle or -1, sweeps made)."""
+    w, h = soft.shape[1], soft.shape[2]
+    zlast, clast, last = soft.shape[0] - 1, closed.shape[0] - 1, col.shape[0] - 1
+    hp = h + 2
+    big = _BIG
+    cur = out[0]
+    cur[:] = big
+    cur[(x0 + 1) * hp + y0 + 1] = soft[min(t0, zlast), x0, y0] * penalty
+    ks = (sx + 1) * hp + sy + 1
+    best, best_t, sweeps = big, -1, 0
+    for t in range(t0 + 1, deadline + 1):
+        if t - t0 >= best:
+            break  # every later arrival costs at least its cycles
+        sweeps += 1
+        # Only the rows within t - t0 moves of the start can be reached.
+        xa, xb = max(0, x0 - (t - t0)), min(w - 1, x0 + (t - t0))
+        a, b = (xa + 1) * hp, (xb + 2) * hp
+        new = out[t - t0]
+        new[:a] = big
+        new[b:] = big
+        tz, tc = min(t, zlast), min(t, clast)
+        sink_open = col[min(t, last)]
+        reached = False
+        for k in range(a, b):
+            if off[k]:
+                new[k] = big  # the border, a blockage or the sink (entered only to stay)
+                if k != ks:
+                    continue
+            m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
+            if k == ks:
+                if m < big and sink_open:
+                    total = m + 1 + zs[t] * penalty + park[t]
+                    if total < best:
+                        best, best_t = total, t
+                continue
+            x = k // hp - 1
+            y = k - (x + 1) * hp - 1
+            if mode == 1 and closed[tc, x, y] != 0 or mode == 2 and not closed[tc, x, y]:
+                new[k] = big
+                continue
+            v = m + 1 + soft[tz, x, y] * penalty
+            if v >= big:
+                new[k] = big
+            else:
+                new[k] = v
+                reached = True
+        if not reached:
+            break
+        cur = new
+    return best_t, sweeps
+
+
+@njit(cache=True, nogil=True)
+def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used
+               ):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
+    """The cheapest route through the layers ``out[:n]`` of :func:`_min_plus` ending at the
+    sink one cycle after the last, as an ``(n + 1, 2)`` array from the start: from the sink
+    backwards, the first of the cheapest predecessors in :data:`STEPS` order that another
+    route already uses, else the first."""
+    hp = h + 2
+    zlast = soft.shape[0] - 1
+    path = np.empty((n + 1, 2), dtype=np.int64)
+    path[n, 0], path[n, 1] = sx, sy
+    x, y = sx, sy
+    target = -1
+    for k in range(n - 1, -1, -1):
+        layer = out[k]
+        if target < 0:  # the sink's predecessor: any cheapest neighbour
+            target = _BIG
+            for dx, dy in STEPS:
+                px, py = x + dx, y + dy
+                if 0 <= px < w and 0 <= py < h:
+                    target = min(target, layer[(px + 1) * hp + py + 1])
+        bx, by = -1, -1
+        for dx, dy in STEPS:
+            px, py = x + dx, y + dy
+            if 0 <= px < w and 0 <= py < h and layer[(px + 1) * hp + py + 1] == target:
+                if bx < 0:
+                    bx, by = px, py
+                if used[px, py] > 0:
+                    bx, by = px, py
+                    break
+        x, y = bx, by
+        path[k, 0], path[k, 1] = x, y
+        target = layer[(x + 1) * hp + y + 1] - 1 - soft[min(t0 + k, zlast), x, y] * penalty
+    return path
+
