@@ -296,36 +296,32 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         sweeps += 1
         # Only the rows within t - t0 moves of the start can be reached.
         xa, xb = max(0, x0 - (t - t0)), min(w - 1, x0 + (t - t0))
-        a, b = (xa + 1) * hp, (xb + 2) * hp
+        a, b = (xa + 1) * hp, (xb + 2) * hp  # the padded rows xa..xb
         new = out[t - t0]
         new[:a] = big
         new[b:] = big
         tz, tc = min(t, zlast), min(t, clast)
-        sink_open = col[min(t, last)]
+        if xa <= sx <= xb and col[min(t, last)]:
+            m = min(cur[ks], cur[ks - 1], cur[ks + 1], cur[ks - hp], cur[ks + hp])
+            if m < big:
+                total = m + 1 + zs[t] * penalty + park[t]
+                if total < best:
+                    best, best_t = total, t
         reached = False
-        for k in range(a, b):
-            if off[k]:
-                new[k] = big  # the border, a blockage or the sink (entered only to stay)
-                if k != ks:
-                    continue
-            m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
-            if k == ks:
-                if m < big and sink_open:
-                    total = m + 1 + zs[t] * penalty + park[t]
-                    if total < best:
-                        best, best_t = total, t
-                continue
-            x = k // hp - 1
-            y = k - (x + 1) * hp - 1
-            if mode == 1 and closed[tc, x, y] != 0 or mode == 2 and not closed[tc, x, y]:
-                new[k] = big
-                continue
-            v = m + 1 + soft[tz, x, y] * penalty
-            if v >= big:
-                new[k] = big
-            else:
+        for x in range(xa, xb + 1):
+            base = (x + 1) * hp + 1
+            new[base - 1] = big  # the row's two border cells
+            new[base + h] = big
+            for y in range(h):
+                k = base + y
+                m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
+                v = m + 1 + soft[tz, x, y] * penalty
+                shut = off[k] or (mode == 1 and closed[tc, x, y] != 0) or (
+                    mode == 2 and not closed[tc, x, y])
+                if shut or v >= big:
+                    v = big
                 new[k] = v
-                reached = True
+                reached |= v < big
         if not reached:
             break
         cur = new
