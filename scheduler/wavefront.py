@@ -52,14 +52,14 @@ __all__ = ["cheapest_route", "earliest_route", "handles"]
 
 _W_SWEEP, _CELLS_SWEEP = 8, 1000
 """A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
-_W_DP, _CELLS_DP = 10, 150
-"""A min-plus sweep: 10 units, plus one per 150 cells (10 us at 12 x 12, 53 us at 96).
-
-These two were timed on the bare sweep; whole calls (masks, read-back) took 0.9-1.7 us per
-unit charged on 12 x 12 to 96 x 96 chips of this VM. Charging the whole calls (13 + cells/1100
-and 30 + cells/100) left the IACA solver unable to route suite1/test_24_24_4 within the default
-budget and its summed latest arrival over the twelve 24/32 files worse on seeds 1-2 (570 / 566
-against 560 / 559), so the cheaper charges stay."""
+_W_DP, _CELLS_DP = 1, 250
+"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 250 cells. Fitted to
+whole :func:`cheapest_route` calls, squeeze-like (soft zones of a full routing, with and
+without hard reservations) on 12 x 12 to 96 x 96 chips of the project VM: 64 us a call (the
+call's own 70 units, :mod:`scheduler.astar`) plus 3.9 ns a swept cell, so 63 / 130 / 225 /
+790 / 4270 us a call on 12 / 24 / 32 / 48 / 96 against 97 / 270 / 345 / 890 / 5880 units
+charged. (The numpy sweeps these replace took 0.4-5.2 ms a call there, charged 10 + cells /
+150 per sweep and 4 per cycle read back.)"""
 _W_BACK = 4
 """Units per cycle read back (a Python step over five moves)."""
 _MASK_CELLS = 400
@@ -242,7 +242,6 @@ def cheapest_route(
         spent += (_W_DP + w * h // _CELLS_DP) * sweeps
         if best_t < 0:
             return None
-        spent += _W_BACK * (best_t - t0)
         path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
                           res.used_counts)
         return [(int(x), int(y)) for x, y in path]
