@@ -52,14 +52,15 @@ __all__ = ["cheapest_route", "earliest_route", "handles"]
 
 _W_SWEEP, _CELLS_SWEEP = 8, 1000
 """A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
-_W_DP, _CELLS_DP = 1, 250
-"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 250 cells. Fitted to
-whole :func:`cheapest_route` calls, squeeze-like (soft zones of a full routing, with and
-without hard reservations) on 12 x 12 to 96 x 96 chips of the project VM: 64 us a call (the
-call's own 70 units, :mod:`scheduler.astar`) plus 3.9 ns a swept cell, so 63 / 130 / 225 /
-790 / 4270 us a call on 12 / 24 / 32 / 48 / 96 against 97 / 270 / 345 / 890 / 5880 units
-charged. (The numpy sweeps these replace took 0.4-5.2 ms a call there, charged 10 + cells /
-150 per sweep and 4 per cycle read back.)"""
+_W_DP, _CELLS_DP = 1, 200
+"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 200 cells of the box
+it sweeps. Fitted to whole :func:`cheapest_route` calls, squeeze-like (the soft zones of a
+full routing, with and without hard reservations) on 12 x 12 to 96 x 96 chips of the project
+VM: 33 us a call (the call's own 70 units, :mod:`scheduler.astar`), 0.6 us a sweep and 5.5 ns
+a swept cell; 55-57 / 107-142 / 197-223 / 452-500 / 2090-2780 us a call on 12 / 24 / 32 / 48
+/ 96 against 98-109 / 150-156 / 228-245 / 478-526 / 1978-2970 units charged. (The numpy
+sweeps these replace took 0.4-5.2 ms a call there, charged 10 + cells / 150 a sweep over the
+whole array and 4 a cycle read back.)"""
 _W_BACK = 4
 """Units per cycle read back (a Python step over five moves)."""
 _MASK_CELLS = 400
@@ -236,10 +237,10 @@ def cheapest_route(
             mode, closed = _MASK, res.allowed_masks(d)
         layers = _buffer(deadline - t0 + 1, (w + 2) * (h + 2))
         soft = np.ascontiguousarray(soft_zone)
-        best_t, sweeps = _min_plus(soft, penalty, off.reshape(-1), closed, mode, t0, deadline,
-                                   start[0], start[1], sx, sy, np.ascontiguousarray(col), zs,
-                                   park, layers)
-        spent += (_W_DP + w * h // _CELLS_DP) * sweeps
+        best_t, sweeps, swept = _min_plus(
+            soft, penalty, off.reshape(-1), closed, mode, t0, deadline, start[0], start[1],
+            sx, sy, np.ascontiguousarray(col), zs, park, layers)
+        spent += _W_DP * sweeps + swept // _CELLS_DP
         if best_t < 0:
             return None
         path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
@@ -279,7 +280,8 @@ def _buffer(cycles: int, cells: int) -> np.ndarray:
 def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, col, zs, park,
               out):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
     """The sweeps of :func:`cheapest_route` into ``out[k]`` (cycle ``t0 + k``, the padded
-    grid flattened, row stride ``h + 2``): (the cheapest arrival cycle or -1, sweeps made)."""
+    grid flattened, row stride ``h + 2``): (the cheapest arrival cycle or -1, sweeps made,
+    cells swept)."""
     w, h = soft.shape[1], soft.shape[2]
     zlast, clast, last = soft.shape[0] - 1, closed.shape[0] - 1, col.shape[0] - 1
     hp = h + 2
@@ -288,14 +290,18 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
     cur[:] = big
     cur[(x0 + 1) * hp + y0 + 1] = soft[min(t0, zlast), x0, y0] * penalty
     ks = (sx + 1) * hp + sy + 1
-    best, best_t, sweeps = big, -1, 0
+    best, best_t, sweeps, swept = big, -1, 0, 0
     for t in range(t0 + 1, deadline + 1):
         if t - t0 >= best:
             break  # every later arrival costs at least its cycles
         sweeps += 1
-        # Only the rows within t - t0 moves of the start can be reached.
-        xa, xb = max(0, x0 - (t - t0)), min(w - 1, x0 + (t - t0))
+        # Only the cells within t - t0 moves of the start, and within deadline - t moves of
+        # the sink, can lie on a route: the sweep covers the box that holds them.
+        r0, r1 = t - t0, deadline - t
+        xa, xb = max(0, x0 - r0, sx - r1), min(w - 1, x0 + r0, sx + r1)
+        ya, yb = max(0, y0 - r0, sy - r1), min(h - 1, y0 + r0, sy + r1)
         a, b = (xa + 1) * hp, (xb + 2) * hp  # the padded rows xa..xb
+        swept += max(0, xb - xa + 1) * max(0, yb - ya + 1)
         new = out[t - t0]
         new[:a] = big
         new[b:] = big
@@ -309,9 +315,9 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         reached = False
         for x in range(xa, xb + 1):
             base = (x + 1) * hp + 1
-            new[base - 1] = big  # the row's two border cells
-            new[base + h] = big
-            for y in range(h):
+            new[base - 1 : base + ya] = big  # the row's border cell and the cells off the box
+            new[base + yb + 1 : base + h + 1] = big
+            for y in range(ya, yb + 1):
                 k = base + y
                 m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
                 v = m + 1 + soft[tz, x, y] * penalty
@@ -324,7 +330,7 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         if not reached:
             break
         cur = new
-    return best_t, sweeps
+    return best_t, sweeps, swept
 
 
 @njit(cache=True, nogil=True)
