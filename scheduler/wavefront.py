@@ -18,10 +18,16 @@ Handled here: a fixed sink (``Goal(cell)``, with or without ``park``), plain
 3-pin merge) and droplets starting inside a blockage are left to the heap search of
 :func:`scheduler.astar.astar`.
 
+The soft-zone sweep (:func:`cheapest_route`, min-plus: a cost per cell and cycle) runs in the
+squeezes and the cell polish thousands of times a case, so it is compiled with numba: one loop
+per cycle over the box of cells still within reach of the start and, by the deadline, of the
+sink, where numpy would make a dozen calls over the whole array.
+
 Work (:mod:`scheduler.budget` units, added to :class:`~scheduler.astar.SearchStats`
-``sweep_units``): per sweep a fixed part and one unit per so many cells (numpy's call overhead
-dominates small chips, the cells big ones), per cycle read back a few; measured on the project
-VM for 12 x 12 to 192 x 192 arrays (about a microsecond a unit).
+``sweep_units``): per sweep a fixed part and one unit per so many cells (the breadth-first
+sweep: numpy's call overhead dominates small chips, the cells big ones, plus a few per cycle
+read back; the min-plus sweep: the cells of its box), measured on the project VM for 12 x 12
+to 192 x 192 arrays (about a microsecond a unit).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal
