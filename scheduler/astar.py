@@ -26,7 +26,7 @@ lower state index, so results are deterministic. States are encoded as
 ``t * width * height + x * height + y``.
 
 Wherever it applies (a fixed sink, no ``max_expansions``, a droplet outside any start module)
-:func:`astar` sweeps a wavefront instead (:mod:`scheduler.wavefront`, one numpy operation per
+:func:`astar` sweeps a wavefront instead (:mod:`scheduler.wavefront`, one array operation per
 cycle rather than one heap operation per state): a route of the same cost (the same earliest
 arrival; the same soft-zone cost), with its own ties; ``method="heap"`` forces the loop below.
 
@@ -111,7 +111,7 @@ class AStarRouter:
 
     ``max_expansions`` bounds the expansions per call (None: unbounded, the deadline bounds
     the search); with a bound the router is no longer ``complete``. ``method``: see
-    :func:`astar` (``"auto"``: the numpy wavefront wherever it applies).
+    :func:`astar` (``"auto"``: the wavefront wherever it applies).
     """
 
     name = "astar"
@@ -407,8 +407,9 @@ def astar(
     ``t0..t_goal`` (for a ``follow`` goal the route ends at the merge), or None if there is
     none by the deadline or ``max_expansions`` is reached. ``stats`` collects the counts.
     ``method``: ``"auto"`` sweeps the wavefront (:mod:`scheduler.wavefront`, a route of the
-    same cost, found in numpy) wherever it applies (a fixed sink, no ``max_expansions``, no
-    start module), else runs the heap search; ``"heap"`` always runs the heap search.
+    same cost, found one cycle at a time) wherever it applies (a fixed sink, no
+    ``max_expansions``, no start module), else runs the heap search; ``"heap"`` always runs
+    the heap search.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, not {method!r}")

@@ -5,9 +5,9 @@ droplet can occupy at each cycle: ``reach[t+1] = grow(reach[t]) & open[t+1]``, w
 adds the four neighbours (a stall keeps the cell) and ``open`` is the
 :class:`~scheduler.view.Reservations` mask. The first cycle at which the sink is reached and
 can be held for good is the earliest arrival, the same one space-time A* finds; the route is
-read back through the stored sweeps. Each sweep is a handful of numpy operations on one
-``width x height`` array, so a search costs the same whatever the congestion, where A* pays
-per expanded state in Python.
+read back through the stored sweeps. Each breadth-first sweep is a handful of numpy
+operations on one ``width x height`` array, so a search costs the same whatever the
+congestion, where A* pays per expanded state in Python.
 
 Read back, a route prefers (from the sink backwards) cells that other routed droplets already
 use, so the solution uses fewer cells; then a stall, then the four steps in
@@ -26,8 +26,8 @@ sink, where numpy would make a dozen calls over the whole array.
 Work (:mod:`scheduler.budget` units, added to :class:`~scheduler.astar.SearchStats`
 ``sweep_units``): per sweep a fixed part and one unit per so many cells (the breadth-first
 sweep: numpy's call overhead dominates small chips, the cells big ones, plus a few per cycle
-read back; the min-plus sweep: the cells of its box), measured on the project VM for 12 x 12
-to 192 x 192 arrays (about a microsecond a unit).
+read back, measured on 12 x 12 to 192 x 192 arrays; the min-plus sweep: the cells of its box,
+fitted on 12 x 12 to 96 x 96), about a microsecond a unit on the project VM.
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal
@@ -64,11 +64,9 @@ it sweeps. Fitted to whole :func:`cheapest_route` calls, squeeze-like (the soft 
 full routing, with and without hard reservations) on 12 x 12 to 96 x 96 chips of the project
 VM: 33 us a call (the call's own 70 units, :mod:`scheduler.astar`), 0.6 us a sweep and 5.5 ns
 a swept cell; 55-57 / 107-142 / 197-223 / 452-500 / 2090-2780 us a call on 12 / 24 / 32 / 48
-/ 96 against 98-109 / 150-156 / 228-245 / 478-526 / 1978-2970 units charged. (The numpy
-sweeps these replace took 0.4-5.2 ms a call there, charged 10 + cells / 150 a sweep over the
-whole array and 4 a cycle read back.)"""
+/ 96 against 98-109 / 150-156 / 228-245 / 478-526 / 1978-2970 units charged."""
 _W_BACK = 4
-"""Units per cycle read back (a Python step over five moves)."""
+"""Units per cycle :func:`earliest_route` reads back (a Python step over five moves)."""
 _MASK_CELLS = 400
 """Mask cells per unit where a droplet's masks of every cycle must be built (net-mates, waste
 partners; as :mod:`scheduler.astar` counts them)."""
@@ -241,16 +239,20 @@ def cheapest_route(
             mode, closed = _ZONE, res.zone
         else:
             mode, closed = _MASK, res.allowed_masks(d)
-        layers = _buffer(deadline - t0 + 1, (w + 2) * (h + 2))
         soft = np.ascontiguousarray(soft_zone)
-        best_t, sweeps, swept = _min_plus(
-            soft, penalty, off.reshape(-1), closed, mode, t0, deadline, start[0], start[1],
-            sx, sy, np.ascontiguousarray(col), zs, park, layers)
+        args = (soft, penalty, off.reshape(-1), closed, mode, t0, deadline, start[0],
+                start[1], sx, sy, np.ascontiguousarray(col), zs, park)
+        cycles, cells = deadline - t0 + 1, (w + 2) * (h + 2)
+        layers = _buffer(cycles, cells)
+        best_t, sweeps, swept = _min_plus(*args, layers)
+        if best_t == _MORE:  # a long search: all its layers afresh (counted once, as one)
+            layers = np.empty((cycles, cells), dtype=np.int32)
+            best_t, sweeps, swept = _min_plus(*args, layers)
         spent += _W_DP * sweeps + swept // _CELLS_DP
         if best_t < 0:
             return None
         path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
-                          res.used_counts)
+                          res.used_counts, _MOVES)
         return [(int(x), int(y)) for x, y in path]
     finally:
         if stats is not None:
@@ -264,6 +266,13 @@ not 0, closed where the allowed mask is False."""
 _BIG = 1 << 30
 """The cost of an unreachable state (a finite cost stays far below it)."""
 
+_MORE = -2
+"""What :func:`_min_plus` returns for the arrival when ``out`` holds too few layers."""
+
+_MOVES = np.array(STEPS, dtype=np.int64)
+""":data:`~scheduler.view.STEPS` as an array, passed to the compiled read-back (a compiled
+function caches the globals of other modules it reads, whatever becomes of them)."""
+
 _BUFFERS = threading.local()
 """Per thread: the cost layers kept between :func:`cheapest_route` calls (fresh arrays of a
 big chip's size cost more in page faults than the sweeps that fill them)."""
@@ -272,14 +281,14 @@ _BUFFER_BYTES = 64 << 20
 
 
 def _buffer(cycles: int, cells: int) -> np.ndarray:
-    """A ``cycles x cells`` int32 array to fill (old contents are garbage)."""
+    """Up to ``cycles`` layers of ``cells`` int32 to fill (old contents are garbage): the
+    thread's kept ones, at most :data:`_BUFFER_BYTES` (a search that needs more asks
+    :func:`_min_plus` again with a fresh array of them all). Hold it only for one call."""
+    rows = min(cycles, max(2, _BUFFER_BYTES // (4 * cells)))
     buf = getattr(_BUFFERS, "layers", None)
-    if buf is not None and buf.shape[1] == cells and buf.shape[0] >= cycles:
-        return buf[:cycles]
-    arr = np.empty((cycles, cells), dtype=np.int32)
-    if arr.nbytes <= _BUFFER_BYTES:
-        _BUFFERS.layers = arr
-    return arr
+    if buf is None or buf.shape[1] != cells or buf.shape[0] < rows:
+        buf = _BUFFERS.layers = np.empty((rows, cells), dtype=np.int32)
+    return buf[:rows]
 
 
 @njit(cache=True, nogil=True)
@@ -300,19 +309,27 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
     for t in range(t0 + 1, deadline + 1):
         if t - t0 >= best:
             break  # every later arrival costs at least its cycles
+        if t - t0 >= out.shape[0]:
+            return _MORE, sweeps, swept
         sweeps += 1
         # Only the cells within t - t0 moves of the start, and within deadline - t moves of
         # the sink, can lie on a route: the sweep covers the box that holds them.
         r0, r1 = t - t0, deadline - t
         xa, xb = max(0, x0 - r0, sx - r1), min(w - 1, x0 + r0, sx + r1)
         ya, yb = max(0, y0 - r0, sy - r1), min(h - 1, y0 + r0, sy + r1)
-        a, b = (xa + 1) * hp, (xb + 2) * hp  # the padded rows xa..xb
         swept += max(0, xb - xa + 1) * max(0, yb - ya + 1)
         new = out[t - t0]
-        new[:a] = big
-        new[b:] = big
+        # Big on the box's ring, two cells wide: all that the next sweep and the read-back
+        # read outside the box (the next box lies within one cell of this one).
+        for px in range(max(0, xa - 1), min(w + 1, xb + 3) + 1):
+            row = px * hp
+            if xa + 1 <= px <= xb + 1:
+                new[row + max(0, ya - 1) : row + ya + 1] = big
+                new[row + yb + 2 : row + min(h + 1, yb + 3) + 1] = big
+            else:
+                new[row + max(0, ya - 1) : row + min(h + 1, yb + 3) + 1] = big
         tz, tc = min(t, zlast), min(t, clast)
-        if xa <= sx <= xb and col[min(t, last)]:
+        if xa <= sx <= xb and ya <= sy <= yb and col[min(t, last)]:
             m = min(cur[ks], cur[ks - 1], cur[ks + 1], cur[ks - hp], cur[ks + hp])
             if m < big:
                 total = m + 1 + zs[t] * penalty + park[t]
@@ -321,14 +338,12 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         reached = False
         for x in range(xa, xb + 1):
             base = (x + 1) * hp + 1
-            new[base - 1 : base + ya] = big  # the row's border cell and the cells off the box
-            new[base + yb + 1 : base + h + 1] = big
             for y in range(ya, yb + 1):
                 k = base + y
                 m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
                 v = m + 1 + soft[tz, x, y] * penalty
-                shut = off[k] or (mode == 1 and closed[tc, x, y] != 0) or (
-                    mode == 2 and not closed[tc, x, y])
+                shut = off[k] or (mode == _ZONE and closed[tc, x, y] != 0) or (
+                    mode == _MASK and not closed[tc, x, y])
                 if shut or v >= big:
                     v = big
                 new[k] = v
@@ -340,12 +355,12 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
 
 
 @njit(cache=True, nogil=True)
-def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used
+def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used, moves
                ):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
     """The cheapest route through the layers ``out[:n]`` of :func:`_min_plus` ending at the
     sink one cycle after the last, as an ``(n + 1, 2)`` array from the start: from the sink
-    backwards, the first of the cheapest predecessors in :data:`STEPS` order that another
-    route already uses, else the first."""
+    backwards, the first of the cheapest predecessors in ``moves`` order (:data:`_MOVES`)
+    that another route already uses, else the first."""
     hp = h + 2
     zlast = soft.shape[0] - 1
     path = np.empty((n + 1, 2), dtype=np.int64)
@@ -356,13 +371,13 @@ def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used
         layer = out[k]
         if target < 0:  # the sink's predecessor: any cheapest neighbour
             target = _BIG
-            for dx, dy in STEPS:
-                px, py = x + dx, y + dy
+            for i in range(moves.shape[0]):
+                px, py = x + moves[i, 0], y + moves[i, 1]
                 if 0 <= px < w and 0 <= py < h:
                     target = min(target, layer[(px + 1) * hp + py + 1])
         bx, by = -1, -1
-        for dx, dy in STEPS:
-            px, py = x + dx, y + dy
+        for i in range(moves.shape[0]):
+            px, py = x + moves[i, 0], y + moves[i, 1]
             if 0 <= px < w and 0 <= py < h and layer[(px + 1) * hp + py + 1] == target:
                 if bx < 0:
                     bx, by = px, py
