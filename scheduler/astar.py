@@ -247,9 +247,7 @@ class _SinkGoal:
         self.t_static = _static_from(sp.ok_arr)
         self.hfar: list[int] | None = None
         # Among equal (f, h), prefer cells other routed droplets already use: fewer used cells.
-        self.fresh = fresh = bytearray([1]) * sp.ncell
-        for x, y in res.used_cells():
-            fresh[x * sp.h + y] = 0
+        self.fresh = bytearray((res.used_counts == 0).astype(np.uint8).tobytes())
         self.base = 2 * sp.big
 
     def _static_h(self) -> list[int]:

@@ -300,10 +300,9 @@ class Reservations:
         self._masks: dict[int, tuple[int, np.ndarray]] = {}
         self._parks: dict[int, tuple[int, np.ndarray]] = {}
         self._pts: dict[int, tuple] = {}
-        self._used: dict[Cell, int] = {}
-        """How many routes (holds aside) visit each cell, kept by reserve and release."""
         self.used_counts = np.zeros((view.width, view.height), dtype=np.int32)
-        """The same as an array (``used_counts[x, y]``, 0 where no route goes): read only."""
+        """``used_counts[x, y]``: how many routes (holds aside) visit the cell, kept by reserve
+        and release; read only."""
         self.work = 0
         """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
         of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
@@ -413,10 +412,7 @@ class Reservations:
         self.routes[d] = list(route)
         self.parked[d] = park
         if len(route) > 1:
-            used, counts = self._used, self.used_counts
-            for c in {tuple(c) for c in route}:
-                used[c] = used.get(c, 0) + 1
-                counts[c] += 1
+            self._count(route, +1)
         self._apply(route, +1, park, d)
 
     def hold(self, d: int, cell: Cell) -> None:
@@ -428,16 +424,15 @@ class Reservations:
         route = self.routes.pop(d)
         park = self.parked.pop(d)
         if len(route) > 1:
-            used, counts = self._used, self.used_counts
-            for c in {tuple(c) for c in route}:
-                counts[c] -= 1
-                if used[c] == 1:
-                    del used[c]
-                else:
-                    used[c] -= 1
+            self._count(route, -1)
         self.work += UPDATE_WORK + len(route) // 2
         self._apply(route, -1, park, d)
         return route
+
+    def _count(self, route: Sequence[Cell], sign: int) -> None:
+        """Add ``sign`` to :attr:`used_counts` on each cell the route visits (once a cell)."""
+        xs, ys = zip(*{tuple(c) for c in route}, strict=True)
+        self.used_counts[list(xs), list(ys)] += sign
 
     def _positions(self, j: int, t: int) -> list[Cell]:
         route = self.routes[j]
@@ -555,7 +550,7 @@ class Reservations:
     def used_cells(self) -> set[Cell]:
         """The cells the routed droplets' routes visit (holds at a source left out): a route
         through them adds no cell to the solution's used cells."""
-        return set(self._used)
+        return {(int(x), int(y)) for x, y in np.argwhere(self.used_counts)}
 
     def _cached(self, d: int) -> np.ndarray:
         self._unreserved(d)

@@ -173,7 +173,7 @@ def _goal_column(
 def _read_back(res: Reservations, sweeps: list[np.ndarray], sink: Cell) -> list[Cell]:
     """The route through ``sweeps`` (one per cycle from the start on) that ends at ``sink``
     one cycle after the last sweep."""
-    used = res.used_cells()
+    used = res.used_counts
     out = [sink]
     x, y = sink
     for k in range(len(sweeps) - 1, -1, -1):
@@ -183,7 +183,7 @@ def _read_back(res: Reservations, sweeps: list[np.ndarray], sink: Cell) -> list[
         for dx, dy in STEPS:
             px, py = x + dx, y + dy
             if 0 <= px < w and 0 <= py < h and reach[px, py]:
-                if (px, py) in used:
+                if used[px, py]:
                     best = (px, py)
                     break
                 if best is None:

@@ -16,7 +16,7 @@ from scheduler.bounds import lower_bound
 from scheduler.budget import Budget, OutOfBudget
 from scheduler.lns import LNSSolver
 from scheduler.prioritized import PrioritizedScheduler, routes_conflict
-from scheduler.squeeze import applies, collisions, squeeze
+from scheduler.squeeze import PATIENCE, applies, collisions, squeeze
 from scheduler.view import Reservations, TimeExpandedView, positions
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
@@ -252,7 +252,7 @@ def test_a_failed_squeeze_makes_the_next_one_longer(monkeypatch):
     for seed in range(1, 4):
         calls = []
 
-        def recorded(view, res, routes, target, budget, rng, rounds, patience=60,
+        def recorded(view, res, routes, target, budget, rng, rounds, patience=PATIENCE,
                      calls=calls):
             calls.append([rounds, patience, "out of budget"])
             got = squeeze(view, res, routes, target, budget, rng, rounds, patience)
