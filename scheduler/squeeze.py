@@ -47,6 +47,7 @@ True
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from dmfb.model import Cell
 from scheduler.astar import SearchStats, astar
@@ -98,24 +99,36 @@ def collisions(
     """Per droplet, the cycles-weighted count of other droplets' zones over its cells
     (``pos[d, t]`` its cell at cycle t, parked after arrival; ``res`` holds every route),
     each counted ``1 + weight[t, x, y]`` times when a breakout ``weight`` is given."""
-    over = _over(res, pos)
-    return (over if weight is None else _weighed(over, pos, weight)).sum(axis=1)
+    _, coll, weighed = _overlaps(res.zone, pos, _NO_WEIGHT if weight is None else weight, 1)
+    return coll if weight is None else weighed
 
 
-def _at(a: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """``a[t, pos[d, t]]`` per droplet and cycle (the last slice of ``a`` for later cycles)."""
-    t = np.minimum(np.arange(pos.shape[1]), a.shape[0] - 1)
-    return a[t[None, :], pos[..., 0], pos[..., 1]]
+_NO_WEIGHT = np.zeros((0, 0, 0), dtype=np.int16)
+"""The ``weight`` of :func:`_overlaps` before the breakout has weighed any cell."""
 
 
-def _over(res: Reservations, pos: np.ndarray) -> np.ndarray:
-    """``over[d, t]``: how many other droplets' zones cover droplet d's cell at cycle t."""
-    return _at(res.zone, pos) - 1
-
-
-def _weighed(over: np.ndarray, pos: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """``over`` with each zone counted ``1 + weight`` at its space-time cell."""
-    return over * (1 + _at(weight, pos))
+@njit(cache=True, nogil=True)
+def _overlaps(zone, pos, weight, tail):  # pragma: no cover - compiled (the tests run it)
+    """``(over, coll, weighed)``: ``over[d, t]``, how many other droplets' zones cover
+    droplet d's cell at cycle t (the last slice of ``zone`` for later cycles); per droplet
+    their sum ``coll`` and ``weighed``, the sum with each zone counted ``1 + weight`` at its
+    space-time cell (``coll`` again if ``weight`` is empty). The last column of ``pos``
+    stands for ``tail`` cycles (all droplets parked there)."""
+    last = zone.shape[0] - 1
+    drops, n = pos.shape[0], pos.shape[1]
+    over = np.empty((drops, n), dtype=np.int64)
+    coll = np.zeros(drops, dtype=np.int64)
+    weighed = np.zeros(drops, dtype=np.int64)
+    for d in range(drops):
+        for t in range(n):
+            s = min(t, last)
+            x, y = pos[d, t, 0], pos[d, t, 1]
+            o = zone[s, x, y] - 1
+            over[d, t] = o
+            times = tail if t == n - 1 else 1
+            coll[d] += o * times
+            weighed[d] += times * (o if weight.shape[0] == 0 else o * (1 + weight[s, x, y]))
+    return over, coll, weighed
 
 
 def squeeze(
@@ -144,14 +157,20 @@ def squeeze(
     cur = dict(routes)
     empty = Reservations(view)  # the hard rules: the chip's blockages only
     weight: np.ndarray | None = None  # the breakout's, from the first round without a gain
+    weighed = np.empty(0, dtype=res.zone.dtype)  # the zones with the weights, per re-route
 
-    def reroute(d: int) -> list[Cell] | None:
+    def reroute(d: int, cycles: int | None = None) -> list[Cell] | None:
+        """Droplet d's cheapest route by the target through the zones (and the weights);
+        ``cycles``: the zone slices read, the last standing for all later ones."""
+        nonlocal weighed
         stats = SearchStats()
         drop = view.droplets[d]
-        soft = res.zone
+        soft = res.zone[:cycles]
         if weight is not None:
-            soft = res.zone + weight * (res.zone > 0)
-            budget.charge(soft.size // WEIGHT_CELLS)
+            if weighed.shape != soft.shape:
+                weighed = np.empty_like(soft)
+            soft = _add_weights(soft, weight[:cycles], weighed)
+            budget.charge(res.zone.size // WEIGHT_CELLS)
         try:
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                          soft_zone=soft, penalty=PENALTY, stats=stats)
@@ -176,10 +195,14 @@ def squeeze(
                 return None
             res.reserve(d, r)
             cur[d] = r
-        pos = positions(cur, n)
+        # Every route now ends by ``target``: from cycle target + 1 on all droplets are parked
+        # and every zone, overlap and weight is the same each cycle, so one column (the last
+        # of ``pos``, the last zone slice a re-route reads) stands for those ``tail`` cycles.
+        m = min(n, target + 2)
+        tail = n - m + 1
+        pos = positions(cur, m)
         # over: the overlaps of ``pos`` (valid while ``res`` holds ``cur``); coll per droplet.
-        over = _over(res, pos)
-        coll = over.sum(axis=1)
+        over, coll, _ = _overlaps(res.zone, pos, _NO_WEIGHT, tail)
         total = weighted = int(coll.sum())
         best, calm = total, 0
         for _ in range(rounds):
@@ -203,7 +226,7 @@ def squeeze(
                 res.release(j)
             new: Routes = {}
             for j in free:
-                r = reroute(j)
+                r = reroute(j, m)
                 if r is None:
                     break
                 res.reserve(j, r)
@@ -212,10 +235,10 @@ def squeeze(
             if len(new) == len(free):
                 trial = pos.copy()
                 for j, r in new.items():
-                    trial[j] = positions({0: r}, n)[0]
-                o = _over(res, trial)
-                got = o.sum(axis=1)
-                now = int((o if weight is None else _weighed(o, trial, weight)).sum())
+                    trial[j] = positions({0: r}, m)[0]
+                o, got, weighed = _overlaps(res.zone, trial,
+                                            _NO_WEIGHT if weight is None else weight, tail)
+                now = int(weighed.sum())
                 if now <= weighted:
                     kept, gained = True, int(got.sum()) < total
                     cur.update(new)
@@ -231,9 +254,14 @@ def squeeze(
             if weight is None:
                 weight = np.zeros(res.zone.shape, dtype=res.zone.dtype)
             hit, at = np.nonzero(over > 0)
-            cells = (np.minimum(at, res.cycles - 1), pos[hit, at, 0], pos[hit, at, 1])
+            head = at < m - 1
+            cells = (at[head], pos[hit[head], at[head], 0], pos[hit[head], at[head], 1])
             weight[cells] = np.minimum(weight[cells] + 1, WEIGHT_CAP)
-            weighted = int(_weighed(over, pos, weight).sum())
+            if not head.all():  # the parked tail's collisions weigh each of its cycles
+                xs, ys = pos[hit[~head], m - 1, 0], pos[hit[~head], m - 1, 1]
+                weight[m - 1 : n, xs, ys] = np.minimum(weight[m - 1 : n, xs, ys] + 1,
+                                                       WEIGHT_CAP)
+            weighted = int(_overlaps(res.zone, pos, weight, tail)[2].sum())
             budget.charge(ROUND_WORK)  # the weights and the weighted count: another round's
         if total == 0:
             return cur
@@ -243,6 +271,15 @@ def squeeze(
         raise
     restore()
     return None
+
+
+@njit(cache=True, nogil=True)
+def _add_weights(zone, weight, out):  # pragma: no cover - compiled (the tests run it)
+    """``out = zone + weight * (zone > 0)`` in one pass; returns ``out``."""
+    z, w, o = zone.reshape(-1), weight.reshape(-1), out.reshape(-1)
+    for i in range(z.size):
+        o[i] = z[i] + w[i] if z[i] > 0 else z[i]
+    return out
 
 
 def _settle(res: Reservations, cur: Routes) -> None:

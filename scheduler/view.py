@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from itertools import chain
 
 import numpy as np
+from numba import njit
 
 from dmfb.model import Cell, Droplet, Problem, Subproblem
 
@@ -299,10 +300,11 @@ class Reservations:
         self._version = 0
         self._masks: dict[int, tuple[int, np.ndarray]] = {}
         self._parks: dict[int, tuple[int, np.ndarray]] = {}
-        self._pts: dict[int, tuple] = {}
         self.used_counts = np.zeros((view.width, view.height), dtype=np.int32)
         """``used_counts[x, y]``: how many routes (holds aside) visit the cell, kept by reserve
         and release; read only."""
+        self._seen = np.zeros((view.width, view.height), dtype=np.int64)
+        self._stamp = 0  # ``_seen == _stamp``: the cells :meth:`_count` has met in this call
         self.work = 0
         """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
         of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
@@ -357,36 +359,13 @@ class Reservations:
             sink = (int(pos[-1, 0]), int(pos[-1, 1]))
         return idx, sink, length
 
-    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True, d: int | None = None
-               ) -> None:
-        w, h = self.view.width, self.view.height
+    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
         self._version += 1
         # Cached masks are stale now: drop them (each is cycles x cells bytes, and a big chip
         # would otherwise hold one per droplet ever asked for).
         self._masks.clear()
         self._parks.clear()
-        if len(route) == 1:
-            # A droplet held at its source (the scheduler's waiting droplets): one slice.
-            x, y = route[0]
-            stop = None if park else 2
-            # In place on the view: ``zone[...] += sign`` would also copy the slice back onto
-            # itself (measured 15x slower on a 192 x 192 chip's 1538 cycles).
-            box = self.zone[:stop, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)]
-            box += sign
-            return
-        # A reserved route's points are kept for its release (they do not depend on the
-        # number of cycles held, which is always past the route's end).
-        pts = self._pts.pop(d, None) if sign < 0 else None
-        if pts is None:
-            pts = self._points(route, park, self.cycles)
-            if sign > 0 and d is not None:
-                self._pts[d] = pts
-        idx, sink, first = pts
-        self.zone.reshape(-1)[idx] += sign
-        if sink is not None:
-            x, y = sink
-            box = self.zone[first:, max(x - 1, 0) : min(x + 2, w), max(y - 1, 0) : min(y + 2, h)]
-            box += sign  # in place on the view (see above)
+        _zone_add(self.zone, cells_array(route), park, sign)
 
     def _cover(
         self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None
@@ -413,7 +392,7 @@ class Reservations:
         self.parked[d] = park
         if len(route) > 1:
             self._count(route, +1)
-        self._apply(route, +1, park, d)
+        self._apply(route, +1, park)
 
     def hold(self, d: int, cell: Cell) -> None:
         """Reserve droplet ``d`` at ``cell`` at cycle 0 only (it waits there, not yet routed)."""
@@ -426,13 +405,13 @@ class Reservations:
         if len(route) > 1:
             self._count(route, -1)
         self.work += UPDATE_WORK + len(route) // 2
-        self._apply(route, -1, park, d)
+        self._apply(route, -1, park)
         return route
 
     def _count(self, route: Sequence[Cell], sign: int) -> None:
         """Add ``sign`` to :attr:`used_counts` on each cell the route visits (once a cell)."""
-        xs, ys = zip(*{tuple(c) for c in route}, strict=True)
-        self.used_counts[list(xs), list(ys)] += sign
+        self._stamp += 1
+        _count_add(self.used_counts, cells_array(route), sign, self._seen, self._stamp)
 
     def _positions(self, j: int, t: int) -> list[Cell]:
         route = self.routes[j]
@@ -601,3 +580,50 @@ class Reservations:
     def can_park(self, d: int, cell: Cell, t: int) -> bool:
         """May droplet ``d`` arrive at ``cell`` at ``t`` and stay there for good?"""
         return bool(self.park_column(d, cell)[min(t, self.cycles - 1)])
+
+
+@njit(cache=True, nogil=True)
+def _zone_add(zone, pos, park, sign):  # pragma: no cover - compiled (the tests run it)
+    """Add ``sign`` to ``zone[t]`` over the union of the 3x3 boxes round the route's cells
+    at t-1, t and t+1 (``pos``: its ``(L, 2)`` cells; parked: the last cell for ever after;
+    not parked: nothing past its end); each space-time cell once, as a droplet counts once."""
+    n, w, h = zone.shape
+    length = pos.shape[0]
+    m = min(n, length if park else length + 1)
+    cx = np.empty(3, dtype=np.int64)
+    cy = np.empty(3, dtype=np.int64)
+    for t in range(m):
+        k = 0
+        for s in range(t - 1, t + 2):
+            if s < 0 or (not park and s >= length):
+                continue
+            s = min(s, length - 1)
+            cx[k], cy[k] = pos[s, 0], pos[s, 1]
+            k += 1
+        for i in range(k):
+            for x in range(max(cx[i] - 1, 0), min(cx[i] + 2, w)):
+                for y in range(max(cy[i] - 1, 0), min(cy[i] + 2, h)):
+                    seen = False
+                    for j in range(i):
+                        if abs(x - cx[j]) <= 1 and abs(y - cy[j]) <= 1:
+                            seen = True
+                            break
+                    if not seen:
+                        zone[t, x, y] += sign
+    if park and length < n:
+        sx, sy = pos[length - 1, 0], pos[length - 1, 1]
+        for t in range(length, n):
+            for x in range(max(sx - 1, 0), min(sx + 2, w)):
+                for y in range(max(sy - 1, 0), min(sy + 2, h)):
+                    zone[t, x, y] += sign
+
+
+@njit(cache=True, nogil=True)
+def _count_add(used, pos, sign, seen, stamp):  # pragma: no cover - compiled
+    """Add ``sign`` to ``used`` once on each distinct cell of ``pos`` (``seen`` marks the
+    cells met, with this call's ``stamp``)."""
+    for i in range(pos.shape[0]):
+        x, y = pos[i, 0], pos[i, 1]
+        if seen[x, y] != stamp:
+            seen[x, y] = stamp
+            used[x, y] += sign

@@ -124,3 +124,45 @@ def test_used_cells_and_window_masks(seed):
             res.closed_into(q, t, pad[1 + xa : 1 + xb, 1:-1], slice(xa, xb))
             assert np.array_equal(pad[1 + xa : 1 + xb, 1:-1], ~res.allowed_mask(q, t)[xa:xb])
             assert pad[0].all() and pad[-1].all() and pad[:, 0].all() and pad[:, -1].all()
+
+
+def _plain_zone(view: TimeExpandedView, held: dict, cycles: int) -> np.ndarray:
+    """``zone[t, x, y]`` from its definition, droplet by droplet and cell by cell."""
+    zone = np.zeros((cycles, view.width, view.height), dtype=np.int64)
+    for route, park in held.values():
+        for t in range(cycles):
+            cells = set()
+            for s in (t - 1, t, t + 1):
+                if s < 0 or (not park and s >= len(route)):
+                    continue
+                cells.add(route[min(s, len(route) - 1)])
+            for x in range(view.width):
+                for y in range(view.height):
+                    if any(max(abs(x - cx), abs(y - cy)) <= 1 for cx, cy in cells):
+                        zone[t, x, y] += 1
+    return zone
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10**6))
+def test_zone_counts_match_their_definition(seed):
+    # The compiled update adds each droplet once per space-time cell, parked tails, holds
+    # at a source (not parked) and routes longer than the array (it grows) included.
+    rng = np.random.default_rng(seed)
+    view = _mixed_view()
+    res = Reservations(view)
+    held: dict[int, tuple[list, bool]] = {}
+    for _ in range(10):
+        d = int(rng.integers(len(view.droplets)))
+        if d in held:
+            res.release(d)
+            del held[d]
+        elif rng.random() < 0.2:
+            res.hold(d, view.droplets[d].source)
+            held[d] = ([view.droplets[d].source], False)
+        else:
+            r = _walk(view, d, rng, int(rng.integers(1, 40)))
+            park = bool(rng.random() < 0.8)
+            res.reserve(d, r, park=park)
+            held[d] = (r, park)
+        assert np.array_equal(res.zone, _plain_zone(view, held, res.cycles))
