@@ -95,15 +95,17 @@ SQUEEZE_STALE = 5
 """LNS rounds without a gain before a new latest arrival is squeezed: while the rounds
 still gain (on a 48 x 48 chip far above its bound they gain cheaply) they go on."""
 
-SQUEEZE_GROW = 4
+SQUEEZE_GROW = 32
 """A squeeze that fails doubles the rounds (and patience) of the next, up to this factor; one
 that succeeds resets them: on a dense chip the last cycles need long squeezes, the early ones
-short ones (Suite I's twelve 24/32 files and 48_48_2/6, seeds 0-3, summed latest arrival
-676.0 -> 672.75 with IACA, 677.0 -> 672.75 with A*; factors 4, 8 and 16 gave the same)."""
+short ones. With :data:`SQUEEZE_SHARE` 0.9 and a first share of 0.25 (Suite I's twelve 24/32
+files and 48_48_2/6, IACA seeds 0-3, summed latest arrival per seed): 666.25, against 668.0
+with any one or two of the three at their former values (4, 0.5, 0.45); 32_32_4 45-44 -> 43-45."""
 
-SQUEEZE_SHARE = 0.5
+SQUEEZE_SHARE = 0.9
 """The most of the budget left that one call's squeezes may take (their reservation
-updates, charged after the call, come on top)."""
+updates, charged after the call, come on top): the long squeezes of the last cycles need
+most of it (see :data:`SQUEEZE_GROW`)."""
 
 GIVE_UP = 0.8
 """The share of the budget after which the first solution is given up (the scheduler's
@@ -151,9 +153,10 @@ class LNSSolver:
     * ``time_limit``: the work budget per subproblem in reference seconds (None: the
       scheduler's ``time_limit``); the first solution may take all of it, but the scheduler's
       post-pass stops at ``initial_share`` of it (:data:`SMALL_SHARE` on a small chip where
-      the exact stage runs; 0.45: with the squeeze, the rest does more
-      than the post-pass; 0.6 before it: Suite I's twelve 24/32 files 540 -> 528 with IACA,
-      539 -> 532 with A*, and no worse on 24 fresh ``hard_chip`` s);
+      the exact stage runs; 0.25: the squeezes do more with the rest than the post-pass,
+      see :data:`SQUEEZE_GROW`; Suite I's twelve 24/32 files and 48_48_2/6, seeds 0-3,
+      summed latest arrival 666.25 with IACA against 668.0 at 0.45; 666.25 with A*,
+      669.5 with the former charges and policy);
     * ``wall_cap``: a wall-clock safety net in seconds (None: off), reported when it fires;
     * ``seed``: for the neighbourhood choices and the re-insertion orders;
     * ``max_size``: the most nets freed at once (the size adapts between 2 and this);
@@ -197,7 +200,7 @@ class LNSSolver:
         time_limit: float | None = None,
         wall_cap: float | None = None,
         seed: int = 0,
-        initial_share: float = 0.45,
+        initial_share: float = 0.25,
         max_size: int = 8,
         exact_size: int = 0,
         exact_time: float = 0.5,

@@ -65,9 +65,10 @@ PENALTY = 1000
 (its deadline is the timing constraint or 4 x (width + height), under 1000 up to 124 x 124),
 so a route through fewer collisions wins there and the length only breaks ties."""
 
-ROUND_WORK = 400
-"""Work units per squeeze round besides its routes and reservation updates: the positions
-and the collision count (0.3-0.5 ms a round on Suite I's 24 x 24 and 32 x 32 chips)."""
+ROUND_WORK = 100
+"""Work units per squeeze round besides its routes and reservation updates: the positions,
+the neighbourhood and the compiled collision count (70-130 us a round on Suite I's 24 x 24
+and 32 x 32 chips)."""
 
 SIZE = 3
 """The most droplets freed with a colliding one in a round (1 to this many, at random)."""
@@ -82,10 +83,10 @@ neighbourhood."""
 WEIGHT_CAP = 100
 """The largest breakout weight of a space-time cell (keeps the route costs in int32)."""
 
-WEIGHT_CELLS = 2000
-"""Zone cells per work unit of adding the weights to the zone counts before a re-route
-(21-60 us for 24 x 24 and 32 x 32 zones on the project VM, 3500-4400 cells a microsecond:
-charged at about twice that, a rough figure; a re-route's own A* units are far more)."""
+WEIGHT_CELLS = 6000
+"""Zone cells per work unit of adding the weights to the zone slices a re-route reads
+(compiled: 6400-8400 cells a microsecond on 24 x 24 to 48 x 48 chips; a re-route's own A*
+units are far more)."""
 
 
 def applies(view: TimeExpandedView) -> bool:
@@ -170,13 +171,13 @@ def squeeze(
             if weighed.shape != soft.shape:
                 weighed = np.empty_like(soft)
             soft = _add_weights(soft, weight[:cycles], weighed)
-            budget.charge(res.zone.size // WEIGHT_CELLS)
+            budget.charge(soft.size // WEIGHT_CELLS)
         try:
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                          soft_zone=soft, penalty=PENALTY, stats=stats)
         finally:
-            # Measured with the factor 2 of the scheduler's calls (24_24_1, 24_24_5, 32_32_4,
-            # 32_32_6): the squeezes' CPU was 0.55-0.68 of their charge.
+            # Without the factor 2 of the scheduler's calls: a squeeze's CPU, its reservation
+            # updates included, is 1.0-1.5 times its charge on 32_32_4.
             budget.charge(stats.units())
 
     def restore() -> None:

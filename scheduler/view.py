@@ -277,8 +277,10 @@ def positions(routes: dict[int, list[Cell]], n: int) -> np.ndarray:
     return out
 
 
-UPDATE_WORK = 30
+UPDATE_WORK = 10
 """Work units of one reservation update besides its cells (see :attr:`Reservations.work`)."""
+UPDATE_CELLS = 4
+"""Route cells per work unit of a reservation update."""
 
 _OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
@@ -307,8 +309,9 @@ class Reservations:
         self._stamp = 0  # ``_seen == _stamp``: the cells :meth:`_count` has met in this call
         self.work = 0
         """Work of the updates so far (:mod:`scheduler.budget` units): each reserve or release
-        of a route of L cells ``UPDATE_WORK + L // 2`` (54-110 us a reserve-and-release pair
-        measured on 24 x 24 to 48 x 48 chips for L = 10-100)."""
+        of a route of L cells ``UPDATE_WORK + L // UPDATE_CELLS`` (the updates are compiled:
+        14-45 us a reserve-and-release pair measured on 24 x 24 to 48 x 48 chips for
+        L = 10-100, 12-20 us an update inside the squeezes of 24 x 24 and 32 x 32 chips)."""
 
     @property
     def cycles(self) -> int:
@@ -387,7 +390,7 @@ class Reservations:
         if not route:
             raise ValueError(f"empty route for droplet {d}")
         self._grow(len(route) + 2)
-        self.work += UPDATE_WORK + len(route) // 2
+        self.work += UPDATE_WORK + len(route) // UPDATE_CELLS
         self.routes[d] = list(route)
         self.parked[d] = park
         if len(route) > 1:
@@ -404,7 +407,7 @@ class Reservations:
         park = self.parked.pop(d)
         if len(route) > 1:
             self._count(route, -1)
-        self.work += UPDATE_WORK + len(route) // 2
+        self.work += UPDATE_WORK + len(route) // UPDATE_CELLS
         self._apply(route, -1, park)
         return route
 
