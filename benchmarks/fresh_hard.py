@@ -9,6 +9,7 @@ counts. Prints and writes the mean, spread and worst gap to the optimum per solv
     python benchmarks/fresh_hard.py                          # n 24, seeds 9001-9012
     python benchmarks/fresh_hard.py --n 24 --seeds 9101-9112 --out /tmp/fresh
     python benchmarks/fresh_hard.py --from-json benchmarks/results/fresh_hard.json
+    python benchmarks/fresh_hard.py --optima benchmarks/results/fresh_hard.json  # reuse proofs
 
 Writes ``benchmarks/results/fresh_hard.{md,json}`` (the figures, seeds and machine). The
 seeds used to choose the LNS defaults were 101-130; pick others for a claim.
@@ -93,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="CP-SAT's deterministic seconds per chip")
     ap.add_argument("--out", default=str(HERE / "results" / "fresh_hard"))
     ap.add_argument("--from-json", help="only re-summarise the rows of a fresh_hard.json")
+    ap.add_argument("--optima", metavar="FILE.json",
+                    help="reuse the optima an earlier fresh_hard.json proved for these chips "
+                         "(an optimum does not depend on the code; the others are solved)")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -103,11 +107,15 @@ def main(argv: list[str] | None = None) -> int:
         record = json.loads(Path(args.from_json).read_text())
         head, rows = record["header"], record["rows"]
     else:
+        known = _optima(args.optima, args.n) if args.optima else {}
         head = f"hard_chip({args.n}, seed) for seeds {args.seeds}, default budgets; {machine()}"
+        if known:
+            head += f"; CP-SAT optima of {len(known)} chips from {args.optima}"
         print(f"# {head}", flush=True)
         rows = []
         for seed in _seeds(args.seeds):
-            row = {"seed": seed, "cpsat": _run(args.n, seed, "cpsat", args.cpsat_limit)}
+            cp = known.get(seed) or _run(args.n, seed, "cpsat", args.cpsat_limit)
+            row = {"seed": seed, "cpsat": cp}
             for name in SOLVERS:
                 row[name] = _run(args.n, seed, name, 0)
             rows.append(row)
@@ -121,6 +129,21 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(out.with_suffix(".json"),
                       json.dumps({"header": head, "rows": rows}, indent=1))
     return 0
+
+
+def _optima(path: str, n: int) -> dict[int, dict]:
+    """The proven CP-SAT rows of an earlier record of ``hard_chip(n, ...)`` by seed; exit 2
+    with one line if the file cannot be read or is of other chips."""
+    try:
+        record = json.loads(Path(path).read_text())
+        rows = record["rows"]
+        if not record["header"].startswith(f"hard_chip({n}, seed)"):
+            raise ValueError(f"its chips are not hard_chip({n}, seed)")
+        return {int(r["seed"]): r["cpsat"] for r in rows
+                if r["cpsat"].get("status") == "optimal"}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        print(f"fresh_hard.py: --optima {path}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def _report(rows: list[dict]) -> tuple[str, str]:

@@ -237,9 +237,9 @@ def squeeze(
                 trial = pos.copy()
                 for j, r in new.items():
                     trial[j] = positions({0: r}, m)[0]
-                o, got, weighed = _overlaps(res.zone, trial,
-                                            _NO_WEIGHT if weight is None else weight, tail)
-                now = int(weighed.sum())
+                o, got, heavy = _overlaps(res.zone, trial,
+                                          _NO_WEIGHT if weight is None else weight, tail)
+                now = int(heavy.sum())
                 if now <= weighted:
                     kept, gained = True, int(got.sum()) < total
                     cur.update(new)

@@ -327,8 +327,9 @@ class Reservations:
             self._apply(route, +1, self.parked[d])
 
     def _points(self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None):
-        """Flat indices into ``zone`` of the cells the route covers at cycles < its length
-        (repeats included), and the parked tail: ``(idx, sink_or_None, first_tail_cycle)``."""
+        """Flat indices into an array shaped like ``zone`` (cycles < n) of the cells the route
+        covers at cycles < its length (repeats included), and the parked tail:
+        ``(idx, sink_or_None, first_tail_cycle)``."""
         w, h = self.view.width, self.view.height
         pos = cells_array(route)
         length = len(pos)
@@ -354,8 +355,7 @@ class Reservations:
         ys = cc[:, 1][:, None] + _OFFSETS[:, 1][None, :]
         tt = np.broadcast_to(tt[:, None], xs.shape)
         inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-        # Not deduplicated: a fancy-indexed ``zone[idx] += 1`` adds once per distinct index
-        # (numpy buffers it), which is the count of droplets a zone needs.
+        # Not deduplicated: the dense cover is set, not added to.
         idx = (tt[inside] * w + xs[inside]) * h + ys[inside]
         sink = None
         if park and length < n and (keep is None or keep[length - 1]):
