@@ -471,6 +471,8 @@ def main(argv: list[str] | None = None) -> int:
         raw = json.loads(Path(args.from_json).read_text())["raw"]
         for group in ("suite1", "suite2"):
             print(markdown(suite_summary(group, raw, peers), SUMMARY_COLUMNS) + "\n")
+        if args.compare:
+            return compare(raw, json.loads(Path(args.compare).read_text())["raw"], args.compare)
         return 0
     names: list[str] = []
     for item in args.only:
