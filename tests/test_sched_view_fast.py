@@ -1,8 +1,8 @@
 """The fast paths of the view and reservations against plain references.
 
 The numpy BFS against a plain breadth-first search over Python lists (the implementation it
-replaced), the used-cell counts kept by reserve/release against the cells recomputed from the
-routes, and the windowed mask readers (``allowed_at``, ``allowed_into``, ``closed_into``)
+replaced), the used-cell counts and the zone counts kept by reserve/release (compiled)
+against the cells and zones recomputed from the routes, and the windowed mask readers (``allowed_at``, ``allowed_into``, ``closed_into``)
 against slices of ``allowed_masks``, net-mates and waste partners included.
 """
 
@@ -75,6 +75,22 @@ def _mixed_view() -> TimeExpandedView:
     return TimeExpandedView(Problem("mixed", 9, 9, (sub,), 30), sub)
 
 
+def _plain_zone(view: TimeExpandedView, routes: dict, parked: dict, cycles: int) -> np.ndarray:
+    """``zone[t, x, y]``: how many droplets have a cell at t-1, t or t+1 (parked: the last
+    for ever after; not parked: nothing past the end) within one cell of ``(x, y)``."""
+    zone = np.zeros((cycles, view.width, view.height), dtype=np.int64)
+    for d, route in routes.items():
+        for t in range(cycles):
+            near = np.zeros((view.width + 2, view.height + 2), dtype=bool)
+            for s in (t - 1, t, t + 1):
+                if s < 0 or (not parked[d] and s >= len(route)):
+                    continue
+                x, y = route[min(s, len(route) - 1)]
+                near[x : x + 3, y : y + 3] = True  # the 3x3 box, on a grid padded by one
+            zone[t] += near[1:-1, 1:-1]
+    return zone
+
+
 def _walk(view: TimeExpandedView, d: int, rng: np.random.Generator, n: int) -> list:
     """A random legal-looking walk of ``n`` cells from droplet ``d``'s source (off blocks)."""
     route = [view.droplets[d].source]
@@ -93,16 +109,24 @@ def test_used_cells_and_window_masks(seed):
     view = _mixed_view()
     res = Reservations(view)
     routes: dict[int, list] = {}
+    parked: dict[int, bool] = {}
     for _ in range(12):
         d = int(rng.integers(len(view.droplets)))
         if d in routes:
             res.release(d)
             del routes[d]
+        elif rng.random() < 0.2:
+            res.hold(d, view.droplets[d].source)  # waits at its source: not parked
+            routes[d], parked[d] = [view.droplets[d].source], False
         else:
-            r = _walk(view, d, rng, int(rng.integers(1, 12)))
-            res.reserve(d, r)
+            # Up to 40 cells: longer than the horizon too (the zone array grows).
+            r = _walk(view, d, rng, int(rng.integers(1, 40)))
+            parked[d] = bool(rng.random() < 0.8)
+            res.reserve(d, r, park=parked[d])
             routes[d] = r
         assert res.used_cells() == {c for r in routes.values() if len(r) > 1 for c in r}
+        # The compiled zone update against the zones' definition, droplet by droplet.
+        assert np.array_equal(res.zone, _plain_zone(view, routes, parked, res.cycles))
         for q in range(len(view.droplets)):
             if q in routes:
                 continue
@@ -125,44 +149,3 @@ def test_used_cells_and_window_masks(seed):
             assert np.array_equal(pad[1 + xa : 1 + xb, 1:-1], ~res.allowed_mask(q, t)[xa:xb])
             assert pad[0].all() and pad[-1].all() and pad[:, 0].all() and pad[:, -1].all()
 
-
-def _plain_zone(view: TimeExpandedView, held: dict, cycles: int) -> np.ndarray:
-    """``zone[t, x, y]`` from its definition, droplet by droplet and cell by cell."""
-    zone = np.zeros((cycles, view.width, view.height), dtype=np.int64)
-    for route, park in held.values():
-        for t in range(cycles):
-            cells = set()
-            for s in (t - 1, t, t + 1):
-                if s < 0 or (not park and s >= len(route)):
-                    continue
-                cells.add(route[min(s, len(route) - 1)])
-            for x in range(view.width):
-                for y in range(view.height):
-                    if any(max(abs(x - cx), abs(y - cy)) <= 1 for cx, cy in cells):
-                        zone[t, x, y] += 1
-    return zone
-
-
-@settings(max_examples=25, deadline=None)
-@given(st.integers(0, 10**6))
-def test_zone_counts_match_their_definition(seed):
-    # The compiled update adds each droplet once per space-time cell, parked tails, holds
-    # at a source (not parked) and routes longer than the array (it grows) included.
-    rng = np.random.default_rng(seed)
-    view = _mixed_view()
-    res = Reservations(view)
-    held: dict[int, tuple[list, bool]] = {}
-    for _ in range(10):
-        d = int(rng.integers(len(view.droplets)))
-        if d in held:
-            res.release(d)
-            del held[d]
-        elif rng.random() < 0.2:
-            res.hold(d, view.droplets[d].source)
-            held[d] = ([view.droplets[d].source], False)
-        else:
-            r = _walk(view, d, rng, int(rng.integers(1, 40)))
-            park = bool(rng.random() < 0.8)
-            res.reserve(d, r, park=park)
-            held[d] = (r, park)
-        assert np.array_equal(res.zone, _plain_zone(view, held, res.cycles))
