@@ -467,13 +467,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     peers = json.loads((HERE / "data" / "peers.json").read_text())["peers"]
+    # Read the earlier run first: --compare may name the file --out replaces, and a bad file
+    # must stop the run before it starts, not after.
+    earlier = _raw(args.compare, "--compare") if args.compare else None
     if args.from_json:
-        raw = json.loads(Path(args.from_json).read_text())["raw"]
+        raw = _raw(args.from_json, "--from-json")
         for group in ("suite1", "suite2"):
             print(markdown(suite_summary(group, raw, peers), SUMMARY_COLUMNS) + "\n")
-        if args.compare:
-            return compare(raw, json.loads(Path(args.compare).read_text())["raw"], args.compare)
-        return 0
+        return compare(raw, earlier, args.compare) if earlier is not None else 0
     names: list[str] = []
     for item in args.only:
         names += GROUPS.get(item, [item])
@@ -525,8 +526,6 @@ def main(argv: list[str] | None = None) -> int:
             x.pop("pinset", None)
     header = f"seed {args.seed}, {where}, {machine()}; routed on: {engine}"
     print("\n" + table)
-    # Read the earlier run before writing: --compare may name the file --out replaces.
-    earlier = json.loads(Path(args.compare).read_text())["raw"] if args.compare else None
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out.with_suffix(".md"), f"{header}\n\n{table}\n")
@@ -536,6 +535,21 @@ def main(argv: list[str] | None = None) -> int:
     if earlier is not None:
         return compare(raw, earlier, args.compare)
     return 0
+
+
+def _raw(path: str, flag: str) -> dict:
+    """The ``raw`` records of a dmfb_tables.json; exit 2 with one line naming ``flag`` and the
+    file if it is not one."""
+    try:
+        record = json.loads(Path(path).read_text())
+        raw = record.get("raw") if isinstance(record, dict) else None
+        if not isinstance(raw, dict) or not all(
+                isinstance(r, dict) and isinstance(r.get("routers"), dict) for r in raw.values()):
+            raise ValueError("no benchmark records under 'raw'")
+        return raw
+    except (OSError, ValueError) as exc:
+        print(f"dmfb_tables.py: {flag} {path}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def _key_figures(record: dict) -> dict:

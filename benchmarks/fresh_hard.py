@@ -103,18 +103,23 @@ def main(argv: list[str] | None = None) -> int:
         n, seed, what, limit = args.child
         _child(int(n), int(seed), what, float(limit))
         return 0
+    if args.from_json and args.optima:
+        print("fresh_hard.py: --optima solves nothing with --from-json (it only re-summarises)",
+              file=sys.stderr)
+        return 2
     if args.from_json:
-        record = json.loads(Path(args.from_json).read_text())
+        record = _record(args.from_json, "--from-json")
         head, rows = record["header"], record["rows"]
     else:
-        known = _optima(args.optima, args.n) if args.optima else {}
+        known = _optima(args.optima, args.n, _seeds(args.seeds)) if args.optima else {}
         head = f"hard_chip({args.n}, seed) for seeds {args.seeds}, default budgets; {machine()}"
         if known:
             head += f"; CP-SAT optima of {len(known)} chips from {args.optima}"
         print(f"# {head}", flush=True)
         rows = []
         for seed in _seeds(args.seeds):
-            cp = known.get(seed) or _run(args.n, seed, "cpsat", args.cpsat_limit)
+            cp = dict(known[seed], reused=True) if seed in known else _run(
+                args.n, seed, "cpsat", args.cpsat_limit)
             row = {"seed": seed, "cpsat": cp}
             for name in SOLVERS:
                 row[name] = _run(args.n, seed, name, 0)
@@ -131,19 +136,41 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _optima(path: str, n: int) -> dict[int, dict]:
-    """The proven CP-SAT rows of an earlier record of ``hard_chip(n, ...)`` by seed; exit 2
-    with one line if the file cannot be read or is of other chips."""
+def _record(path: str, flag: str) -> dict:
+    """A fresh_hard.json record (``header`` text, ``rows`` of dicts with a ``cpsat`` dict);
+    exit 2 with one line naming ``flag`` and the file if it is not one."""
     try:
         record = json.loads(Path(path).read_text())
-        rows = record["rows"]
-        if not record["header"].startswith(f"hard_chip({n}, seed)"):
-            raise ValueError(f"its chips are not hard_chip({n}, seed)")
-        return {int(r["seed"]): r["cpsat"] for r in rows
-                if r["cpsat"].get("status") == "optimal"}
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        print(f"fresh_hard.py: --optima {path}: {exc}", file=sys.stderr)
+        ok = (isinstance(record, dict) and isinstance(record.get("header"), str)
+              and isinstance(record.get("rows"), list)
+              and all(isinstance(r, dict) and isinstance(r.get("seed"), int)
+                      and isinstance(r.get("cpsat"), dict) for r in record["rows"]))
+        if not ok:
+            raise ValueError("not a fresh_hard.json record (header, rows with seed and cpsat)")
+        return record
+    except (OSError, ValueError) as exc:
+        print(f"fresh_hard.py: {flag} {path}: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _optima(path: str, n: int, seeds: list[int]) -> dict[int, dict]:
+    """The proven CP-SAT rows, by seed among ``seeds``, of an earlier record of
+    ``hard_chip(n, ...)``; exit 2 with one line if the file is not one of those chips."""
+    record = _record(path, "--optima")
+    if not record["header"].startswith(f"hard_chip({n}, seed)"):
+        print(f"fresh_hard.py: --optima {path}: its chips are not hard_chip({n}, seed)",
+              file=sys.stderr)
+        raise SystemExit(2)
+    known = {}
+    for r in record["rows"]:
+        cp = r["cpsat"]
+        if r["seed"] in seeds and cp.get("status") == "optimal":
+            if not isinstance(cp.get("T"), int):
+                print(f"fresh_hard.py: --optima {path}: seed {r['seed']}: an optimum without "
+                      "an integer T", file=sys.stderr)
+                raise SystemExit(2)
+            known[r["seed"]] = {k: v for k, v in cp.items() if k != "reused"}
+    return known
 
 
 def _report(rows: list[dict]) -> tuple[str, str]:
@@ -170,8 +197,11 @@ def _report(rows: list[dict]) -> tuple[str, str]:
     at_lb = sum(r["cpsat"]["T"] == r[base].get("bound") for r in proven)
     cp_wall = max((r["cpsat"].get("wall_s", 0) for r in rows), default=0)
     cp_rss = max((r["cpsat"].get("peak_rss_mb", 0) for r in rows), default=0)
+    reused = sum(bool(r["cpsat"].get("reused")) for r in rows)
     foot = (f"CP-SAT proved {len(proven)} of {len(rows)} optima (summed {opt}; {at_lb} equal to "
-            f"the scheduler's lower bound), slowest {cp_wall} s wall, peak RSS {cp_rss} MB.")
+            f"the scheduler's lower bound), slowest {cp_wall} s wall, peak RSS {cp_rss} MB"
+            + (f"; {reused} of them reused from an earlier run, with that run's wall and "
+               "memory." if reused else "."))
     return "\n".join(lines), foot
 
 

@@ -113,8 +113,9 @@ def _overlaps(zone, pos, weight, tail):  # pragma: no cover - compiled (the test
     """``(over, coll, weighed)``: ``over[d, t]``, how many other droplets' zones cover
     droplet d's cell at cycle t (the last slice of ``zone`` for later cycles); per droplet
     their sum ``coll`` and ``weighed``, the sum with each zone counted ``1 + weight`` at its
-    space-time cell (``coll`` again if ``weight`` is empty). The last column of ``pos``
-    stands for ``tail`` cycles (all droplets parked there)."""
+    space-time cell (``coll`` again if ``weight`` is empty; its last slice stands for later
+    cycles too). The last column of ``pos`` stands for ``tail`` cycles (all droplets parked
+    there)."""
     last = zone.shape[0] - 1
     drops, n = pos.shape[0], pos.shape[1]
     over = np.empty((drops, n), dtype=np.int64)
@@ -128,7 +129,10 @@ def _overlaps(zone, pos, weight, tail):  # pragma: no cover - compiled (the test
             over[d, t] = o
             times = tail if t == n - 1 else 1
             coll[d] += o * times
-            weighed[d] += times * (o if weight.shape[0] == 0 else o * (1 + weight[s, x, y]))
+            if weight.shape[0] == 0:
+                weighed[d] += times * o
+            else:
+                weighed[d] += times * o * (1 + weight[min(t, weight.shape[0] - 1), x, y])
     return over, coll, weighed
 
 
@@ -145,10 +149,10 @@ def squeeze(
     """A legal routing with latest arrival at most ``target``, or None (module doc): at
     most ``rounds`` rounds, and none after ``patience`` rounds without fewer collisions.
 
-    ``res`` must hold ``routes`` (legal, every arrival and ``target`` at most the view's
-    horizon, as in the LNS; or, to build a routing from none, every droplet waiting at its
-    source for ``horizon + 2`` cycles, so that all are re-routed first: the LNS's
-    feasibility first); it holds the answer afterwards, or ``routes`` again
+    ``res`` must hold ``routes`` and no other droplet (legal, every arrival and ``target`` at
+    most the view's horizon, as in the LNS; or, to build a routing from none, every droplet
+    waiting at its source for ``horizon + 2`` cycles, so that all are re-routed first: the
+    LNS's feasibility first); it holds the answer afterwards, or ``routes`` again
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
     is charged its A* units (without the scheduler's :data:`~scheduler.prioritized.BOOKKEEPING`
     factor: no scheduler bookkeeping surrounds these calls), each round :data:`ROUND_WORK`;
@@ -199,6 +203,9 @@ def squeeze(
         # Every route now ends by ``target``: from cycle target + 1 on all droplets are parked
         # and every zone, overlap and weight is the same each cycle, so one column (the last
         # of ``pos``, the last zone slice a re-route reads) stands for those ``tail`` cycles.
+        # (So the re-routes' cost of staying for ever reads the tail's weights too, even
+        # where the zone array has grown past ``n``; weights there come only from parked
+        # droplets colliding at neighbouring sinks, which no squeeze can resolve.)
         m = min(n, target + 2)
         tail = n - m + 1
         pos = positions(cur, m)

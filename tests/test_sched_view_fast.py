@@ -1,9 +1,10 @@
 """The fast paths of the view and reservations against plain references.
 
 The numpy BFS against a plain breadth-first search over Python lists (the implementation it
-replaced), the used-cell counts and the zone counts kept by reserve/release (compiled)
-against the cells and zones recomputed from the routes, and the windowed mask readers (``allowed_at``, ``allowed_into``, ``closed_into``)
-against slices of ``allowed_masks``, net-mates and waste partners included.
+replaced); the used-cell counts and the zone counts kept by reserve/release (compiled)
+against the cells and zones recomputed from the routes; and the windowed mask readers
+(``allowed_at``, ``allowed_into``, ``closed_into``) against slices of ``allowed_masks``,
+net-mates and waste partners included.
 """
 
 from __future__ import annotations
