@@ -92,6 +92,8 @@ class _Polish:
         self.key = objective(routes)
         self.latest = max(len(r) - 1 for r in routes.values())
         self.pins = pins_of(view)
+        self.pin_mask = np.zeros((view.width, view.height), dtype=bool)
+        self.pin_mask[tuple(cells_array(list(self.pins)).T)] = True
         self.seen = res.work
         self._pos, self._pos_of = None, None  # positions of the routes they were taken of
         # reach[d]: the cells droplet d could pass by the latest arrival (Manhattan).
@@ -146,13 +148,10 @@ class _Polish:
             res.release(d)
             res.hold(d, view.droplets[d].source)  # the later ones must still get away
         new = dict(self.routes)
-        # New cells: all but the pins and the cells of every route that stays; each re-routed
-        # droplet's new route takes its cells out for the next.
-        fresh = np.ones((view.width, view.height), dtype=bool)
-        moving = set(freed)
-        for cells in [list(self.pins)] + [r for j, r in new.items() if j not in moving]:
-            xy = cells_array(cells)
-            fresh[xy[:, 0], xy[:, 1]] = False
+        # New cells: all but the pins and the cells of every route that stays (``res`` holds
+        # those, and holds at the sources count no cell); each re-routed droplet's new route
+        # takes its cells out for the next.
+        fresh = (res.used_counts == 0) & ~self.pin_mask
         seq = [(u, d) for u in free
                for d in (self._droplet_order(u)[::-1] if u.net in flip
                          else self._droplet_order(u))]
@@ -221,7 +220,14 @@ class _Polish:
     def near(self, u: Unit, k: int) -> list[Unit]:
         """Net ``u`` and the ``k`` nets whose routes come closest to it (ties at random)."""
         if self._pos_of is not self.routes:  # the routes changed since the last positions
-            self._pos = positions(self.routes, self.latest + 1)
+            if self._pos is None:
+                self._pos = positions(self.routes, self.latest + 1)
+            else:  # a move replaces the lists of the routes it changes
+                moved = {d: r for d, r in self.routes.items() if r is not self._pos_of[d]}
+                for d, r in moved.items():
+                    a = cells_array(r)
+                    self._pos[d, : len(a)] = a
+                    self._pos[d, len(a):] = a[-1]
             self._pos_of = self.routes
         pos = self._pos
         mine = pos[list(u.droplets)]  # (m, T, 2)
