@@ -75,7 +75,7 @@ from scheduler.prioritized import (
 )
 from scheduler.squeeze import PATIENCE, squeeze
 from scheduler.squeeze import applies as squeeze_applies
-from scheduler.view import Reservations, TimeExpandedView, positions
+from scheduler.view import Reservations, TimeExpandedView, cells_array, positions
 
 __all__ = ["NEIGHBOURHOODS", "POLISH_FLOOR", "REPAIR_ROUTERS", "LNSSolver"]
 
@@ -261,6 +261,7 @@ class LNSSolver:
         self.stats: dict[str, int | str] = {}
         self.first: SubproblemSolution | None = None
         """The scheduler's solution the last ``solve`` started from."""
+        self._used: _UsedCells | None = None  # the used-cell count of the search running
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style)."""
@@ -409,7 +410,8 @@ class LNSSolver:
         units = units_of(view)
         unit_of = {d: u for u in units for d in u.droplets}
         res = _holding(view, routes)
-        key = _objective(view, routes, deadline, bound)
+        self._used = _UsedCells(view)
+        key = _objective(view, routes, deadline, bound, self._used)
         weights = np.ones(len(NEIGHBOURHOODS))
         ops = np.ones(2)  # repair by the router, by CP-SAT
         size = min(4, self.max_size, len(units))
@@ -477,7 +479,7 @@ class LNSSolver:
             self.stats["rounds"] = self.stats.get("rounds", 0) + 1
             score = 0.0
             if new is not None:
-                new_key = _objective(view, new, deadline, bound)
+                new_key = _objective(view, new, deadline, bound, self._used)
                 if new_key <= key:
                     if new_key < key:
                         score, stale = 3.0, 0
@@ -526,7 +528,7 @@ class LNSSolver:
                 break
             effort = 1
             self.stats["squeezed"] = self.stats.get("squeezed", 0) + 1
-            routes, key = got, _objective(view, got, deadline, bound)
+            routes, key = got, _objective(view, got, deadline, bound, self._used)
         return routes, key, False, effort
 
     def _repair(
@@ -589,7 +591,8 @@ class LNSSolver:
         routes, their objective and whether the budget ran out (``res`` holds the routes
         returned; the polish charges its own reservation updates)."""
         return polish_cells(view, res, routes, units,
-                            lambda r: _objective(view, r, deadline, bound), budget, rng,
+                            lambda r: _objective(view, r, deadline, bound, self._used),
+                            budget, rng,
                             patience=self.polish, stats=self.stats)
 
     def _exact(
@@ -701,15 +704,51 @@ def _latest(routes: Routes) -> int:
     return max(len(r) - 1 for r in routes.values())
 
 
+class _UsedCells:
+    """Counts a routing's used cells (pins aside), each route's cells kept by the list's
+    identity: a move replaces the lists of the routes it changes, so only those are read
+    anew (a set of every route's cells took 3 ms a count on a dense 192 x 192 chip)."""
+
+    def __init__(self, view: TimeExpandedView):
+        self.h = view.height
+        self.pins = np.zeros(view.width * view.height, dtype=bool)
+        for c in pins_of(view):
+            self.pins[c[0] * self.h + c[1]] = True
+        self.mask = np.zeros_like(self.pins)
+        self.ids: dict[int, tuple[list[Cell], np.ndarray]] = {}
+
+    def __call__(self, routes: Routes) -> int:
+        """How many cells other than the pins the routes visit."""
+        if len(self.ids) > 8 * len(routes):
+            self.ids.clear()
+        # An entry holds its list, so while it is kept no other list can have its id.
+        flat = []
+        for r in routes.values():
+            hit = self.ids.get(id(r))
+            if hit is None or hit[0] is not r:
+                xy = cells_array(r)
+                hit = self.ids[id(r)] = (r, xy[:, 0] * self.h + xy[:, 1])
+            flat.append(hit[1])
+        mask = self.mask
+        mask[:] = False
+        mask[np.concatenate(flat)] = True
+        return int(np.count_nonzero(mask & ~self.pins))
+
+
 def _objective(
-    view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None
+    view: TimeExpandedView, routes: Routes, deadline: int, bound: int | None = None,
+    used: _UsedCells | None = None,
 ) -> tuple[int, ...]:
     """(late droplets, latest arrival, droplets at it, sum of arrivals, used cells); at the
-    ``bound`` with no late droplet, used cells right after the latest arrival."""
+    ``bound`` with no late droplet, used cells right after the latest arrival (``used``
+    counts them faster where many routes stay)."""
     arrivals = [len(r) - 1 for r in routes.values()]
     latest = max(arrivals)
-    cells = {c for r in routes.values() for c in r} - pins_of(view)
+    if used is None:
+        cells = len({c for r in routes.values() for c in r} - pins_of(view))
+    else:
+        cells = used(routes)
     late = sum(a > deadline for a in arrivals)
     if bound is not None and latest <= bound and not late:
-        return (late, latest, len(cells), arrivals.count(latest), sum(arrivals))
-    return (late, latest, arrivals.count(latest), sum(arrivals), len(cells))
+        return (late, latest, cells, arrivals.count(latest), sum(arrivals))
+    return (late, latest, arrivals.count(latest), sum(arrivals), cells)
