@@ -66,7 +66,7 @@ import numpy as np
 from aco.heuristics import TURN_MODES, direction_term, path_score, turning_term
 from dmfb.model import Cell
 from scheduler.base import Goal
-from scheduler.view import Reservations, TimeExpandedView, cells_array
+from scheduler.view import Reservations, TimeExpandedView
 
 # Move k: 0 stall, then E, W, N, S in chip coordinates (y grows upwards), as view.STEPS.
 _LABEL = np.array([0, 3, 7, 1, 5], dtype=np.int64)
@@ -370,7 +370,7 @@ class AntRouter:
         col = self._window(view, res, d, start, t0, goal, cap)
         if col is None:
             return None
-        known = _known_cells(view, res)
+        known = col.crop(_known_cells(view, res))
         if self.reuse != 1.0 and col.W is not None:
             # Steps onto cells already used cost no new cell: their eta is scaled by reuse.
             cand = np.clip(np.arange(col.n_cells)[:, None] + col.off, 0, col.n_cells - 1)
@@ -401,12 +401,23 @@ class AntRouter:
         bound = min(cap, lb + max(4, (lb - t0) // 2))
         while True:
             hb = H if H.shape[0] == 1 else H[: bound - t0 + 1]
-            col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
+            box = _box(view, start, goal, t0, bound) if smask is None else None
+            col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free, box)
             # The earliest cycle any ant can arrive at (a forward sweep over the open states):
             # the window shrinks to it, so the lookahead keeps every ant on states of
             # earliest-arrival routes and the colony chooses among those.
             first = col.earliest()
+            if first == -1 and box is not None:
+                # Died out or stood still inside the box: a walk leaving it might still
+                # arrive later, so only the whole chip can prove it never does.
+                col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
+                first = col.earliest()
             if first is not None and first >= 0:
+                tight = None if box is None else _box(view, start, goal, t0, t0 + first)
+                if tight is not None and tight != box:
+                    # The walks end at T*: their box is the tighter one of that window.
+                    col = _Colony(self, view, res, d, start, t0, goal, t0 + first, hb,
+                                  smask, free, tight)
                 col.bound = t0 + first
                 return col
             if first == -1 or bound >= cap:
@@ -496,15 +507,31 @@ def _new_cells(paths: np.ndarray, known: np.ndarray) -> np.ndarray:
 
 
 def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
-    """Flat padded mask of the cells that do not count as new: reserved routes' cells, pins."""
+    """Padded mask of the cells that do not count as new: reserved routes' cells, pins (a
+    hold's one cell is a source, so the routes' used counts tell the rest)."""
     known = np.zeros((view.width + 2, view.height + 2), dtype=bool)
-    for r in res.routes.values():
-        xy = cells_array(r) + 1
-        known[xy[:, 0], xy[:, 1]] = True
-    for dr in view.droplets:
-        known[dr.source[0] + 1, dr.source[1] + 1] = True
-        known[dr.sink[0] + 1, dr.sink[1] + 1] = True
-    return known.reshape(-1)
+    np.greater(res.used_counts, 0, out=known[1:-1, 1:-1])
+    pins = np.array([c for dr in view.droplets for c in (dr.source, dr.sink)]) + 1
+    known[pins[:, 0], pins[:, 1]] = True
+    return known
+
+
+def _box(view: TimeExpandedView, start: Cell, goal: Goal, t0: int, bound: int):
+    """The cells ``(x0, x1, y0, y1)`` a walk from ``(start, t0)`` to a fixed sink by
+    ``bound`` can visit, or None for the whole chip (a merge with a mate's route).
+
+    Such a walk's cells ``c`` have ``|c - start| + |c - sink| <= bound - t0`` (Manhattan
+    distances), so they lie in the two pins' bounding box widened by half the slack.
+    """
+    if goal.follow is not None:
+        return None
+    (sx, sy), (gx, gy) = start, goal.cell
+    m = max(0, (bound - t0 - abs(sx - gx) - abs(sy - gy)) // 2)
+    x0, x1 = max(0, min(sx, gx) - m), min(view.width - 1, max(sx, gx) + m)
+    y0, y1 = max(0, min(sy, gy) - m), min(view.height - 1, max(sy, gy) + m)
+    if x0 == 0 and y0 == 0 and x1 == view.width - 1 and y1 == view.height - 1:
+        return None
+    return x0, x1, y0, y1
 
 
 def _turns(moves: np.ndarray) -> np.ndarray:
@@ -520,13 +547,23 @@ def _turns(moves: np.ndarray) -> np.ndarray:
 class _Colony:
     """The per-call tables of one droplet's search, on a flat padded grid.
 
-    Cell ``(x, y)`` is index ``(x + 1) * (h + 2) + (y + 1)``; the one-cell border is never
-    open, so neighbour lookups need no bounds checks.
+    The grid is the chip or, with ``box`` (see :func:`_box`), the cells a walk can visit by
+    ``bound``: cell ``(x, y)`` is index ``(x - x0 + 1) * (h + 2) + (y - y0 + 1)``; the one-cell
+    border is never open, so neighbour lookups need no bounds checks. A walk keeps inside the
+    box, so the tables, the sweeps' answers within the window and every ant's choices are
+    those of the whole chip.
     """
 
-    def __init__(self, router, view, res, d, start, t0, goal, bound, H, smask, free):
+    def __init__(self, router, view, res, d, start, t0, goal, bound, H, smask, free, box=None):
         self.r = router
-        w, h = view.width, view.height
+        if box is None:
+            self.x0 = self.y0 = 0
+            w, h = view.width, view.height
+        else:
+            self.x0, self.y0 = box[0], box[2]
+            w, h = box[1] - box[0] + 1, box[3] - box[2] + 1
+        crop = (slice(self.x0, self.x0 + w), slice(self.y0, self.y0 + h))
+        self._crop = crop
         self.h2 = h + 2
         self.n_cells = (w + 2) * (h + 2)
         self.off = np.array([0, self.h2, -self.h2, 1, -1], dtype=np.int64)  # stall E W N S
@@ -541,26 +578,27 @@ class _Colony:
             # padded table (a big chip's temporaries cost more than the sweeps using them).
             opened = np.zeros((n, w + 2, h + 2), dtype=bool)
             inner = opened[:, 1:-1, 1:-1]
-            res.allowed_into(d, t0, bound + 1, inner)  # exemptions included
+            res.allowed_into(d, t0, bound + 1, inner, crop)  # exemptions included
             allowed = None
-            inner &= free[None]
+            inner &= free[crop][None]
             self.open = opened.reshape(n, -1)
         else:
-            allowed = res.allowed_at(d, cycles)  # exemptions included
-            self.open = _pad(allowed & free[None], False).reshape(n, -1)
+            allowed = res.allowed_at(d, cycles)[(slice(None), *crop)]  # exemptions included
+            self.open = _pad(allowed & free[crop][None], False).reshape(n, -1)
         router.stats.cells += self.open.size
         if smask is None:
             self.block_open = self.inside = None
         else:
             self.block_open = _pad(allowed & smask[None], False).reshape(n, -1)
             self.inside = _pad(smask, False).reshape(-1)
-        self.H = _pad(H, _INF).reshape(H.shape[0], -1)
+        self.H = _pad(H[(slice(None), *crop)], _INF).reshape(H.shape[0], -1)
         self.static_h = H.shape[0] == 1
         self.sink = self.flat(goal.cell)
         if goal.follow is None:
             sx, sy = goal.cell
             if not goal.park:
-                self.goal_open = (allowed[:, sx, sy].copy() if allowed is not None
+                self.goal_open = (allowed[:, sx - self.x0, sy - self.y0].copy()
+                                  if allowed is not None
                                   else res.allowed_column(d, goal.cell)[cycles])
             else:
                 self.goal_open = res.park_column(d, goal.cell)[cycles]
@@ -578,30 +616,48 @@ class _Colony:
         self.gamma = router._gamma
         self.W = None
         if self.static_h:
-            # Heuristic weights eta^beta per (heading, cell, move): one lookup per step.
-            # They depend on the distance map only, so they are cached by it.
-            hs = self.H[0]
-            wk = (self.h2, hs.tobytes())
-            self.W = router._w_cache.get(wk)
-            if self.W is None:
-                cand = np.arange(self.n_cells)[:, None] + self.off
-                eta = self._eta_beta(hs[:, None], hs[np.clip(cand, 0, self.n_cells - 1)])
-                self.W = eta**router.beta * self.col_factor
-                router.stats.cells += 25 * self.W.size
-                if len(router._w_cache) > 256:
-                    router._w_cache.clear()
-                router._w_cache[wk] = self.W
+            # Heuristic weights eta^beta per (heading, cell, move): one lookup per step. They
+            # depend on the distance map only, so the whole chip's are cached by it and cut.
+            self.W = self._weights(view, H[0])
+            if box is not None:
+                px = np.arange(w + 2)[:, None] + self.x0
+                py = np.arange(h + 2)[None, :] + self.y0
+                self.W = self.W[:, (px * (view.height + 2) + py).reshape(-1)]
+                router.stats.cells += self.W.size
         last = res.cycles - 1 if goal.follow is None else max(res.cycles, len(goal.follow)) - 1
         self.static_from = max(0, last - t0)
         """From this step on the open states and the goal no longer change."""
 
+    def _weights(self, view: TimeExpandedView, dist: np.ndarray) -> np.ndarray:
+        """``eta^beta`` per (heading, flat padded cell of the chip, move) for the time-to-go
+        map ``dist`` (cached by it)."""
+        router = self.r
+        hs = _pad(dist, _INF).reshape(-1)
+        h2 = view.height + 2
+        wk = (h2, hs.tobytes())
+        W = router._w_cache.get(wk)
+        if W is None:
+            off = np.array([0, h2, -h2, 1, -1], dtype=np.int64)
+            cand = np.clip(np.arange(hs.size)[:, None] + off, 0, hs.size - 1)
+            W = self._eta_beta(hs[:, None], hs[cand]) ** router.beta * self.col_factor
+            router.stats.cells += 25 * W.size
+            if len(router._w_cache) > 256:
+                router._w_cache.clear()
+            router._w_cache[wk] = W
+        return W
+
     def flat(self, cell: Cell) -> int:
         """The flat padded index of ``cell``."""
-        return (cell[0] + 1) * self.h2 + cell[1] + 1
+        return (cell[0] - self.x0 + 1) * self.h2 + cell[1] - self.y0 + 1
 
     def cell(self, i: int) -> Cell:
         """The cell of flat padded index ``i``."""
-        return (int(i) // self.h2 - 1, int(i) % self.h2 - 1)
+        return (int(i) // self.h2 - 1 + self.x0, int(i) % self.h2 - 1 + self.y0)
+
+    def crop(self, padded: np.ndarray) -> np.ndarray:
+        """The flat table of this grid cut from a padded table of the whole chip."""
+        x, y = self._crop
+        return padded[x.start : x.stop + 2, y.start : y.stop + 2].reshape(-1)
 
     def earliest(self) -> int | None:
         """The fewest cycles after ``t0`` in which a walk over open states reaches the goal

@@ -683,12 +683,15 @@ class PrioritizedScheduler:
         return found, why
 
     def _single_bound(self, view: TimeExpandedView, units: list[Unit]) -> int:
-        """With an ``optimal`` router: the latest of the nets' arrivals each alone on the chip
-        (a lower bound that sees 3-pin merges); else 0."""
+        """With an ``optimal`` router: the latest of the 3-pin nets' arrivals each alone on
+        the chip (a lower bound that sees their merges); else 0. A lone droplet's arrival
+        alone is its BFS distance, which :func:`~scheduler.bounds.lower_bound` takes."""
         bound = 0
         if not self.router.optimal:
             return bound
         for u in units:
+            if len(u.droplets) == 1:
+                continue
             res = Reservations(view)
             got = self._route_unit(view, res, u, view.horizon)
             if got is not None:

@@ -466,17 +466,20 @@ class Reservations:
             return self.zone[cycles] == 0
         return self._cached(d)[cycles].copy()
 
-    def allowed_into(self, d: int, first: int, stop: int, out: np.ndarray) -> None:
-        """Write ``allowed_masks(d)[first:stop]`` into ``out`` (``stop`` at most
-        :attr:`cycles`) without building the masks of every cycle for a droplet with no
-        net-mate or waste partner."""
+    def allowed_into(
+        self, d: int, first: int, stop: int, out: np.ndarray,
+        box: tuple[slice, slice] = (slice(None), slice(None)),
+    ) -> None:
+        """Write ``allowed_masks(d)[first:stop]`` (its cells in ``box``, a pair of slices)
+        into ``out`` (``stop`` at most :attr:`cycles`) without building the masks of every
+        cycle for a droplet with no net-mate or waste partner."""
         self._unreserved(d)
         if stop > self.cycles:
             raise ValueError(f"cycles up to {stop} asked, {self.cycles} held")
         if not self.view.may_be_exempt(d):
-            np.equal(self.zone[first:stop], 0, out=out)
+            np.equal(self.zone[first:stop, box[0], box[1]], 0, out=out)
         else:
-            np.copyto(out, self._cached(d)[first:stop])
+            np.copyto(out, self._cached(d)[first:stop, box[0], box[1]])
 
     def closed_into(self, d: int, t: int, out: np.ndarray, rows: slice = slice(None)) -> None:
         """Write into ``out`` whether droplet ``d`` may NOT be at ``(x, y)`` at cycle ``t``

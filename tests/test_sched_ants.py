@@ -325,3 +325,51 @@ def test_tight_merge_meets_the_mate_earliest():
     q = AStarRouter()(view, res, 1, (6, 0), 0, goal, 20)
     assert p is not None and len(p) == len(q)
 
+
+
+def test_cropped_tables_give_the_whole_chips_routes(monkeypatch):
+    """The colony's tables cut to the box a walk can reach by its window give the routes,
+    failures and memo-free choices of the tables of the whole chip (droplets routed one after
+    another around the earlier ones, on chips where most boxes are smaller than the chip)."""
+    import scheduler.ants as ants_mod
+
+    real_box = ants_mod._box
+    cropped = []
+
+    def counting_box(*args):
+        got = real_box(*args)
+        cropped.append(got is not None)
+        return got
+
+    rng = np.random.default_rng(7)
+    for k in range(6):
+        n = 16
+        blocks = tuple(Rect(x, y, x + 1, y + int(rng.integers(0, 2)))
+                       for x, y in rng.integers(2, n - 3, size=(4, 2)))
+        probe = Subproblem(1, blocks, ())
+        free = [(x, y) for x in range(n) for y in range(n) if not probe.is_blocked((x, y))]
+        picks = [free[i] for i in rng.permutation(len(free))]
+        pins: list = []
+        for c in picks:
+            if all(max(abs(c[0] - p[0]), abs(c[1] - p[1])) > 2 for p in pins):
+                pins.append(c)
+            if len(pins) == 12:
+                break
+        nets = tuple(Net(f"n{i}", (pins[2 * i],), pins[2 * i + 1]) for i in range(len(pins) // 2))
+        problem = Problem(f"crop{k}", n, n, (Subproblem(1, blocks, nets),), 60)
+        sub = problem.subproblems[0]
+        routes = []
+        for boxed in (True, False):
+            monkeypatch.setattr(ants_mod, "_box", counting_box if boxed else lambda *a: None)
+            view = TimeExpandedView(problem, sub)
+            res = Reservations(view)
+            router = AntRouter(seed=k)
+            got = []
+            for d, drop in enumerate(view.droplets):
+                p = router(view, res, d, drop.source, 0, Goal(drop.sink), 60)
+                got.append(p)
+                if p is not None:
+                    res.reserve(d, p)
+            routes.append(got)
+        assert routes[0] == routes[1]
+    assert sum(cropped) >= len(cropped) // 2  # most calls ran on a box
