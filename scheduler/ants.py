@@ -38,12 +38,16 @@ cycle), so one numpy operation moves the whole colony one cycle.
 * No clock: the same seed gives the same routes under any load.
 
 Work (``router.work``, :mod:`scheduler.budget` units, ~1 us of the reference machine): per
-call 320 (35 when answered from the memo), per lock-step colony step 30 + n_ants / 8, per
-step of the greedy ant alone 9, and one per 500 table cells built (masks, sweeps, distance,
-heuristic and pheromone tables). Fitted by least squares to the per-call CPU time of the
-calls the prioritised scheduler makes on protein_1 and suite1/test_24_24_1 (16, 4 and 64
-ants; greedy_stop on and off) on the project VM (2-core AMD EPYC); ``work / 1e6`` is then
-0.8-1.25x the calls' CPU seconds on protein_1, in-vitro_1, test_12_12_2 and test_24_24_1
+call 310 (35 when answered from the memo), per lock-step colony step 41 + n_ants / 8, per
+step of the greedy ant alone 9, and one per 1000 table cells built (masks, sweeps, distance,
+heuristic and pheromone tables, each cut to the box a walk can reach). Fitted by weighted
+least squares to the CPU time of the 18 000 calls the prioritised scheduler makes (16 ants)
+on protein_1, in-vitro_1, Suite I's 12_12_2, 24_24_1, 24_24_4, 32_32_1, 32_32_4 and 48_48_2
+and dense 32 to 128 chips (``benchmarks/scale.py``) on the project VM (2-core AMD EPYC); the
+ants' share of a step and the greedy step come from an earlier fit with 4, 16 and 64 ants and
+greedy_stop on and off. ``work / 1e6`` is then 0.94-1.02x the calls' CPU seconds on every
+Suite I file and dense chip of the fit, 0.70x on in-vitro_1 and 0.38x on protein_1 (their
+3-pin merges' time-to-go maps cost more than their cells)
 (``benchmarks/ants_droplets.py --calibrate``).
 
 >>> from dmfb.model import Net, Problem, Subproblem
@@ -79,17 +83,17 @@ _INF = np.float64(np.inf)
 
 # Work units (scheduler.budget: ~1 us of the reference machine each), calibrated in the
 # module docstring.
-_W_CALL = 320
+_W_CALL = 310
 """A call that is not answered from the memo (set-up, seeding, choice of the best ant)."""
 _W_MEMO = 35
 """A call answered from the memo."""
-_W_STEP = 30
+_W_STEP = 41
 """One lock-step colony step (numpy on the whole colony) ..."""
 _ANTS_PER_UNIT = 8
 """... plus one unit per this many ants."""
 _W_GREEDY = 9
 """One step of the greedy ant walking alone."""
-_CELLS_PER_UNIT = 500
+_CELLS_PER_UNIT = 1000
 """Table cells built (masks, sweeps, distance and heuristic tables, pheromone) per unit."""
 
 
