@@ -58,13 +58,15 @@ __all__ = ["cheapest_route", "earliest_route", "handles"]
 
 _W_SWEEP, _CELLS_SWEEP = 8, 1000
 """A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
-_W_DP, _CELLS_DP = 1, 200
-"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 200 cells of the box
-it sweeps. Fitted to whole :func:`cheapest_route` calls, squeeze-like (the soft zones of a
-full routing, with and without hard reservations) on 12 x 12 to 96 x 96 chips of the project
-VM: 33 us a call (the call's own 70 units, :mod:`scheduler.astar`), 0.6 us a sweep and 5.5 ns
-a swept cell; 55-57 / 107-142 / 197-223 / 452-500 / 2090-2780 us a call on 12 / 24 / 32 / 48
-/ 96 against 98-109 / 150-156 / 228-245 / 478-526 / 1978-2970 units charged."""
+_W_DP, _CELLS_DP, _BOX_DP = 1, 200, 800
+"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 200 cells it
+computes (those of its box within reach of the start and of the sink, Manhattan) and one per
+800 cells of the box (those it only marks unreachable). Fitted to the CPU of 23 000
+:func:`cheapest_route` calls of the default solver (its squeezes and cell polish) on Suite I's
+24_24_1, 32_32_4 and 48_48_2 and dense 64 to 128 chips (``benchmarks/scale.py``) on the
+project VM (AMD EPYC): with the call's own 70 units (:mod:`scheduler.astar`), work over CPU
+1.23 / 1.15 / 1.01 / 0.92 / 1.02 / 1.04 (one unit per 200 cells of the whole box, the rule
+before the sweep kept to the reach: 1.35 / 1.33 / 1.31 / 1.19 / 1.34 / 1.49)."""
 _W_BACK = 4
 """Units per cycle :func:`earliest_route` reads back (a Python step over five moves)."""
 _MASK_CELLS = 400
@@ -244,11 +246,11 @@ def cheapest_route(
                 start[1], sx, sy, np.ascontiguousarray(col), zs, park)
         cycles, cells = deadline - t0 + 1, (w + 2) * (h + 2)
         layers = _buffer(cycles, cells)
-        best_t, sweeps, swept = _min_plus(*args, layers)
+        best_t, sweeps, swept, boxed = _min_plus(*args, layers)
         if best_t == _MORE:  # a long search: all its layers afresh (counted once, as one)
             layers = np.empty((cycles, cells), dtype=np.int32)
-            best_t, sweeps, swept = _min_plus(*args, layers)
-        spent += _W_DP * sweeps + swept // _CELLS_DP
+            best_t, sweeps, swept, boxed = _min_plus(*args, layers)
+        spent += _W_DP * sweeps + swept // _CELLS_DP + boxed // _BOX_DP
         if best_t < 0:
             return None
         path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
@@ -296,7 +298,7 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
               out):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
     """The sweeps of :func:`cheapest_route` into ``out[k]`` (cycle ``t0 + k``, the padded
     grid flattened, row stride ``h + 2``): (the cheapest arrival cycle or -1, sweeps made,
-    cells swept)."""
+    cells swept, cells of the boxes)."""
     w, h = soft.shape[1], soft.shape[2]
     zlast, clast, last = soft.shape[0] - 1, closed.shape[0] - 1, col.shape[0] - 1
     hp = h + 2
@@ -305,19 +307,19 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
     cur[:] = big
     cur[(x0 + 1) * hp + y0 + 1] = soft[min(t0, zlast), x0, y0] * penalty
     ks = (sx + 1) * hp + sy + 1
-    best, best_t, sweeps, swept = big, -1, 0, 0
+    best, best_t, sweeps, swept, boxed = big, -1, 0, 0, 0
     for t in range(t0 + 1, deadline + 1):
         if t - t0 >= best:
             break  # every later arrival costs at least its cycles
         if t - t0 >= out.shape[0]:
-            return _MORE, sweeps, swept
+            return _MORE, sweeps, swept, boxed
         sweeps += 1
         # Only the cells within t - t0 moves of the start, and within deadline - t moves of
         # the sink, can lie on a route: the sweep covers the box that holds them.
         r0, r1 = t - t0, deadline - t
         xa, xb = max(0, x0 - r0, sx - r1), min(w - 1, x0 + r0, sx + r1)
         ya, yb = max(0, y0 - r0, sy - r1), min(h - 1, y0 + r0, sy + r1)
-        swept += max(0, xb - xa + 1) * max(0, yb - ya + 1)
+        boxed += max(0, xb - xa + 1) * max(0, yb - ya + 1)
         new = out[t - t0]
         # Big on the box's ring, two cells wide: all that the next sweep and the read-back
         # read outside the box (the next box lies within one cell of this one).
@@ -338,7 +340,17 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         reached = False
         for x in range(xa, xb + 1):
             base = (x + 1) * hp + 1
-            for y in range(ya, yb + 1):
+            # Of the row, only the cells within r0 moves (Manhattan) of the start and r1 of
+            # the sink can lie on a route; the rest of the box stays unreachable.
+            ra, rb = r0 - abs(x - x0), r1 - abs(x - sx)
+            yc, yd = max(ya, y0 - ra, sy - rb), min(yb, y0 + ra, sy + rb)
+            if yd < yc:
+                new[base + ya : base + yb + 1] = big
+                continue
+            new[base + ya : base + yc] = big
+            new[base + yd + 1 : base + yb + 1] = big
+            swept += yd - yc + 1
+            for y in range(yc, yd + 1):
                 k = base + y
                 m = min(cur[k], cur[k - 1], cur[k + 1], cur[k - hp], cur[k + hp])
                 v = m + 1 + soft[tz, x, y] * penalty
@@ -351,7 +363,7 @@ def _min_plus(soft, penalty, off, closed, mode, t0, deadline, x0, y0, sx, sy, co
         if not reached:
             break
         cur = new
-    return best_t, sweeps, swept
+    return best_t, sweeps, swept, boxed
 
 
 @njit(cache=True, nogil=True)
