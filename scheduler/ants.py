@@ -25,6 +25,12 @@ cycle), so one numpy operation moves the whole colony one cycle.
   ant arrives at ``T*``, the routes arrive as early as A*'s (``optimal``) and a None proves
   that no route exists by the deadline (``complete``). The sweeps never choose a move; the
   ants choose among the earliest-arrival routes.
+* Tables cut to the reach: a walk to a fixed sink by the window's end only visits cells
+  ``c`` with ``|c - start| + |c - sink| <= window`` (Manhattan), so the open states, sweeps,
+  weights and pheromone cover that box (:func:`_box`), and once ``T*`` is known ``T*``'s; the
+  ants' choices are those of the whole chip's tables. A sweep that dies out inside the box
+  proves nothing (a walk leaving it might arrive later): the whole chip is swept then. A
+  droplet leaving its start module or merging with a mate's route gets whole-chip tables.
 * The best route of an iteration is the least (arrival, cells no other route uses, turns).
   Deposit ``Q / (x L + y T)`` (eqs. 8-9), ``L`` the cycles used and ``T`` the turns;
   evaporation ``rho``; MMAS clamp (eq. 10) with ``tau_max = Q / (rho S_best)`` and
@@ -40,7 +46,8 @@ cycle), so one numpy operation moves the whole colony one cycle.
 Work (``router.work``, :mod:`scheduler.budget` units, ~1 us of the reference machine): per
 call 310 (35 when answered from the memo), per lock-step colony step 41 + n_ants / 8, per
 step of the greedy ant alone 9, and one per 1000 table cells built (masks, sweeps, distance,
-heuristic and pheromone tables, each cut to the box a walk can reach). Fitted by weighted
+heuristic and pheromone tables; the distance maps and the weights they give are built for the
+whole chip, once per sink, the rest on the box a walk can reach). Fitted by weighted
 least squares to the CPU time of the 18 000 calls the prioritised scheduler makes (16 ants)
 on protein_1, in-vitro_1, Suite I's 12_12_2, 24_24_1, 24_24_4, 32_32_1, 32_32_4 and 48_48_2
 and dense 32 to 128 chips (``benchmarks/scale.py``) on the project VM (2-core AMD EPYC); the
@@ -414,6 +421,7 @@ class AntRouter:
             if first == -1 and box is not None:
                 # Died out or stood still inside the box: a walk leaving it might still
                 # arrive later, so only the whole chip can prove it never does.
+                box = None
                 col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
                 first = col.earliest()
             if first is not None and first >= 0:
