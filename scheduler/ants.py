@@ -48,14 +48,14 @@ call 310 (35 when answered from the memo), per lock-step colony step 41 + n_ants
 step of the greedy ant alone 9, and one per 1000 table cells built (masks, sweeps, distance,
 heuristic and pheromone tables; the distance maps and the weights they give are built for the
 whole chip, once per sink, the rest on the box a walk can reach). Fitted by weighted
-least squares to the CPU time of the 18 000 calls the prioritised scheduler makes (16 ants)
-on protein_1, in-vitro_1, Suite I's 12_12_2, 24_24_1, 24_24_4, 32_32_1, 32_32_4 and 48_48_2
-and dense 32 to 128 chips (``benchmarks/scale.py``) on the project VM (2-core AMD EPYC); the
-ants' share of a step and the greedy step come from an earlier fit with 4, 16 and 64 ants and
-greedy_stop on and off. ``work / 1e6`` is then 0.94-1.02x the calls' CPU seconds on every
-Suite I file and dense chip of the fit, 0.70x on in-vitro_1 and 0.38x on protein_1 (their
-3-pin merges' time-to-go maps cost more than their cells)
-(``benchmarks/ants_droplets.py --calibrate``).
+least squares to the CPU time of the calls the prioritised scheduler makes (16 ants) on
+protein_1, in-vitro_1, Suite I's 12_12_2, 24_24_1, 24_24_4, 32_32_1, 32_32_4 and 48_48_2 and
+dense 32 to 128 chips (``benchmarks/scale.py``) on the project VM (2-core AMD EPYC); the ants'
+share of a step and the greedy step come from an earlier fit with 4, 16 and 64 ants and
+greedy_stop on and off. ``work / 1e6`` is then about the calls' CPU seconds on every Suite I
+file and dense chip of the fit, and less on the assays, whose 3-pin merges' time-to-go maps
+cost more than their cells (``benchmarks/calibrate_work.py`` refits and prints the ratios;
+``benchmarks/results/calibrate_work.md``).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal

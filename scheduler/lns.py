@@ -175,7 +175,10 @@ class LNSSolver:
     * ``polish_work``: the work at the bound (the polish and the rounds after it) is at most
       this many times the work spent reaching the bound, or :data:`POLISH_FLOOR` seconds if
       that is more: on a big chip only the cells can still improve there, and they must not
-      cost the whole budget a large problem is given;
+      cost the whole budget a large problem is given (with a budget of 4.5 s it never binds:
+      2 x work above 3 s means work above 1.5 s, and then the cap outlasts the budget; on the
+      dense fresh 96-192 chips of ``benchmarks/scale.py`` 2 gave 1739 / 3054 / 5889 used
+      cells in 7.3 / 11.0 / 43.6 s, 1 gave 1829 / 3181 / 6224 in 4.9 / 8.1 / 31.7 s);
     * ``reaction``: the ALNS weight update rate;
     * ``repair_router``: the per-droplet router that re-inserts the freed nets (and finds a
       latest net's route alone for ``blockers``): ``"astar"`` (the default), space-time A*
@@ -207,7 +210,7 @@ class LNSSolver:
         exact_share: float = 0.8,
         exact_cells: int = 5000,
         polish: int = 2,
-        polish_work: float = 1.0,
+        polish_work: float = 2.0,
         reaction: float = 0.2,
         repair_router: str = "astar",
         squeeze_rounds: int = 150,

@@ -61,12 +61,13 @@ _W_SWEEP, _CELLS_SWEEP = 8, 1000
 _W_DP, _CELLS_DP, _BOX_DP = 1, 200, 800
 """A min-plus sweep (compiled, read-back included): 1 unit, plus one per 200 cells it
 computes (those of its box within reach of the start and of the sink, Manhattan) and one per
-800 cells of the box (those it only marks unreachable). Fitted to the CPU of 23 000
+800 cells of the box (those it only marks unreachable). Fitted to the time of the
 :func:`cheapest_route` calls of the default solver (its squeezes and cell polish) on Suite I's
 24_24_1, 32_32_4 and 48_48_2 and dense 64 to 128 chips (``benchmarks/scale.py``) on the
 project VM (AMD EPYC): with the call's own 70 units (:mod:`scheduler.astar`), work over CPU
-1.23 / 1.15 / 1.01 / 0.92 / 1.02 / 1.04 (one unit per 200 cells of the whole box, the rule
-before the sweep kept to the reach: 1.35 / 1.33 / 1.31 / 1.19 / 1.34 / 1.49)."""
+1.23 / 1.15 / 1.01 / 0.92 / 1.02 / 1.04 when fitted (one unit per 200 cells of the whole box,
+the rule before the sweep kept to the reach: 1.35 / 1.33 / 1.31 / 1.19 / 1.34 / 1.49);
+``benchmarks/calibrate_work.py`` refits and prints the ratios."""
 _W_BACK = 4
 """Units per cycle :func:`earliest_route` reads back (a Python step over five moves)."""
 _MASK_CELLS = 400
