@@ -419,8 +419,8 @@ class AntRouter:
             # earliest-arrival routes and the colony chooses among those.
             first = col.earliest()
             if first == -1 and box is not None:
-                # Died out or stood still inside the box: a walk leaving it might still
-                # arrive later, so only the whole chip can prove it never does.
+                # Died out inside the box: a walk leaving it might still arrive later,
+                # so only the whole chip can prove that none ever does.
                 box = None
                 col = _Colony(self, view, res, d, start, t0, goal, bound, hb, smask, free)
                 first = col.earliest()
@@ -528,7 +528,9 @@ def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
     return known
 
 
-def _box(view: TimeExpandedView, start: Cell, goal: Goal, t0: int, bound: int):
+def _box(
+    view: TimeExpandedView, start: Cell, goal: Goal, t0: int, bound: int
+) -> tuple[int, int, int, int] | None:
     """The cells ``(x0, x1, y0, y1)`` a walk from ``(start, t0)`` to a fixed sink by
     ``bound`` can visit, or None for the whole chip (a merge with a mate's route).
 
