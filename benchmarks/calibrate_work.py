@@ -15,10 +15,14 @@ machine:
   sweeps, computed cells and box cells; the model is ``70 (astar's own per call) + _W_DP *
   sweeps + computed / _CELLS_DP + box / _BOX_DP`` (``scheduler/wavefront.py``).
 
+* ``earliest``: every :func:`scheduler.wavefront.earliest_route` call (the A* wavefront of
+  the LNS repairs) of the A* + LNS solver, its wall time against its charge (``70`` a call
+  plus its sweep units); printed as work over time per benchmark, not refitted.
+
 Each fit is a non-negative least squares weighted by ``1 / sqrt(CPU)`` (numpy only). The
 tables print work over CPU per benchmark for the constants in the code and for the fit.
 
-    python benchmarks/calibrate_work.py                       # both parts, default benchmarks
+    python benchmarks/calibrate_work.py                       # all parts, default benchmarks
     python benchmarks/calibrate_work.py --part colony --bench protein_1 dense64
 
 ``denseN`` is ``scale.dense_chip(N, 727284273)``. Writes ``benchmarks/results/calibrate_work.md``.
@@ -46,6 +50,8 @@ COLONY_BENCH = ["protein_1", "in-vitro_1", "suite1/test_12_12_2", "suite1/test_2
                 "suite1/test_48_48_2", "dense32", "dense64", "dense96", "dense128"]
 MINPLUS_BENCH = ["suite1/test_24_24_1", "suite1/test_32_32_4", "suite1/test_48_48_2",
                  "dense64", "dense96", "dense128"]
+EARLIEST_BENCH = ["suite1/test_24_24_1", "suite1/test_32_32_4", "suite1/test_32_32_6",
+                  "suite1/test_48_48_2"]
 ASTAR_CALL = 70
 """Units :mod:`scheduler.astar` charges per call on top of the sweeps (not refitted here)."""
 
@@ -194,19 +200,60 @@ def minplus(names: list[str]) -> str:
     return "\n".join(lines)
 
 
+def earliest(names: list[str]) -> str:
+    """Work over time of the A* wavefront's calls; a markdown section."""
+    from scheduler import route
+
+    astar_mod = sys.modules["scheduler.astar"]
+    real = astar_mod.earliest_route
+    rows: list[tuple] = []
+    current = {"name": ""}
+
+    def timed(*args, stats=None, **kwargs):
+        before = stats.sweep_units if stats is not None else 0
+        t0 = time.perf_counter()
+        out = real(*args, stats=stats, **kwargs)
+        dt = time.perf_counter() - t0
+        units = (stats.sweep_units - before) if stats is not None else 0
+        rows.append((current["name"], dt, units))
+        return out
+
+    astar_mod.earliest_route = timed
+    try:
+        for name in names:
+            current["name"] = name
+            route(_problem(name), router="astar", seed=0)
+    finally:
+        astar_mod.earliest_route = real
+    lines = [
+        f"## A* wavefront, `earliest_route` ({len(rows)} calls of A* + LNS, charged "
+        f"{ASTAR_CALL} a call plus its sweep units; not refitted)", "",
+        "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
+        "| calls | " + " | ".join(str(sum(r[0] == n for r in rows)) for n in names) + " |",
+        "| time s | " + " | ".join(
+            f"{sum(r[1] for r in rows if r[0] == n):.2f}" for n in names) + " |",
+        "| work / time | " + " | ".join(
+            _ratios(rows, names, lambda r: ASTAR_CALL + r[2])) + " |",
+    ]
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--part", choices=("colony", "minplus", "both"), default="both")
+    ap.add_argument("--part", choices=("colony", "minplus", "earliest", "all"), default="all")
     ap.add_argument("--bench", nargs="*", help="benchmarks (default: the part's own list)")
     ap.add_argument("--out", default=str(HERE / "results" / "calibrate_work"))
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     parts = [f"# Work charges against CPU time; {machine()}"]
-    if args.part in ("colony", "both"):
+    if args.part in ("colony", "all"):
         parts.append(colony(args.bench or COLONY_BENCH))
         print(parts[-1], flush=True)
-    if args.part in ("minplus", "both"):
+    if args.part in ("minplus", "all"):
         parts.append(minplus(args.bench or MINPLUS_BENCH))
+        print(parts[-1], flush=True)
+    if args.part in ("earliest", "all"):
+        parts.append(earliest(args.bench or EARLIEST_BENCH))
         print(parts[-1], flush=True)
     atomic_write_text(Path(args.out).with_suffix(".md"), "\n\n".join(parts) + "\n")
 
