@@ -100,6 +100,12 @@ def _ratios(rows: list[tuple], names: list[str], model) -> list[str]:
     return out
 
 
+def _head(names: list[str], rows: list[tuple]) -> list[str]:
+    """A table's header and its row of call counts per benchmark."""
+    return ["| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
+            "| calls | " + " | ".join(str(sum(r[0] == n for r in rows)) for n in names) + " |"]
+
+
 def colony(names: list[str]) -> str:
     """Fit the colony's charges; a markdown section."""
     from scheduler import ants
@@ -138,8 +144,7 @@ def colony(names: list[str]) -> str:
         f"Fit of the others: {c[0]:.0f} a call, {c[1]:.1f} a colony step, one unit per "
         f"{1 / c[2] if c[2] else float('inf'):.0f} table cells "
         f"(in the code: {now[0]}, {now[1]:g}, {ants._CELLS_PER_UNIT}).", "",
-        "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
-        "| calls | " + " | ".join(str(sum(r[0] == n for r in rows)) for n in names) + " |",
+        *_head(names, rows),
         "| work / CPU, the code | " + " | ".join(_ratios(
             rows, names, lambda r: memo if r[5] else now[0] + now[1] * r[3] + now[2] * r[4]))
         + " |",
@@ -190,8 +195,7 @@ def minplus(names: list[str]) -> str:
         f"{1 / c[2] if c[2] else float('inf'):.0f} computed cells and per "
         f"{1 / c[3] if c[3] else float('inf'):.0f} box cells (in the code: {wd}, {cd}, {bd}).",
         "",
-        "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
-        "| calls | " + " | ".join(str(sum(r[0] == n for r in rows)) for n in names) + " |",
+        *_head(names, rows),
         "| work / time, the code | " + " | ".join(_ratios(
             rows, names, lambda r: ASTAR_CALL + wd * r[2] + r[3] / cd + r[4] / bd)) + " |",
         "| work / time, the fit | " + " | ".join(_ratios(
@@ -228,8 +232,7 @@ def earliest(names: list[str]) -> str:
     lines = [
         f"## A* wavefront, `earliest_route` ({len(rows)} calls of A* + LNS, charged "
         f"{ASTAR_CALL} a call plus its sweep units; not refitted)", "",
-        "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
-        "| calls | " + " | ".join(str(sum(r[0] == n for r in rows)) for n in names) + " |",
+        *_head(names, rows),
         "| time s | " + " | ".join(
             f"{sum(r[1] for r in rows if r[0] == n):.2f}" for n in names) + " |",
         "| work / time | " + " | ".join(

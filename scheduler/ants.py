@@ -522,9 +522,7 @@ def _known_cells(view: TimeExpandedView, res: Reservations) -> np.ndarray:
     """Padded mask of the cells that do not count as new: reserved routes' cells, pins (a
     hold's one cell is a source, so the routes' used counts tell the rest)."""
     known = np.zeros((view.width + 2, view.height + 2), dtype=bool)
-    np.greater(res.used_counts, 0, out=known[1:-1, 1:-1])
-    pins = np.array([c for dr in view.droplets for c in (dr.source, dr.sink)]) + 1
-    known[pins[:, 0], pins[:, 1]] = True
+    np.logical_or(res.used_counts > 0, view.pin_mask(), out=known[1:-1, 1:-1])
     return known
 
 

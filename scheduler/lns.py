@@ -714,9 +714,7 @@ class _UsedCells:
 
     def __init__(self, view: TimeExpandedView):
         self.h = view.height
-        self.pins = np.zeros(view.width * view.height, dtype=bool)
-        for c in pins_of(view):
-            self.pins[c[0] * self.h + c[1]] = True
+        self.pins = view.pin_mask().reshape(-1)  # flat index x * height + y
         self.mask = np.zeros_like(self.pins)
         self.ids: dict[int, tuple[list[Cell], np.ndarray]] = {}
 

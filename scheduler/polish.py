@@ -92,8 +92,7 @@ class _Polish:
         self.key = objective(routes)
         self.latest = max(len(r) - 1 for r in routes.values())
         self.pins = pins_of(view)
-        self.pin_mask = np.zeros((view.width, view.height), dtype=bool)
-        self.pin_mask[tuple(cells_array(list(self.pins)).T)] = True
+        self.pin_mask = view.pin_mask()
         self.seen = res.work
         self._pos, self._pos_of = None, None  # positions of the routes they were taken of
         # reach[d]: the cells droplet d could pass by the latest arrival (Manhattan).
@@ -224,10 +223,7 @@ class _Polish:
                 self._pos = positions(self.routes, self.latest + 1)
             else:  # a move replaces the lists of the routes it changes
                 moved = {d: r for d, r in self.routes.items() if r is not self._pos_of[d]}
-                for d, r in moved.items():
-                    a = cells_array(r)
-                    self._pos[d, : len(a)] = a
-                    self._pos[d, len(a):] = a[-1]
+                positions(moved, self.latest + 1, out=self._pos)
             self._pos_of = self.routes
         pos = self._pos
         mine = pos[list(u.droplets)]  # (m, T, 2)

@@ -79,6 +79,13 @@ class TimeExpandedView:
         self._neighbours: list[tuple[int, ...]] | None = None
         self._distances: dict[int, list[int]] = {}
 
+    def pin_mask(self) -> np.ndarray:
+        """``mask[x, y]``: the cell is a droplet's source or sink (a pin)."""
+        mask = np.zeros((self.width, self.height), dtype=bool)
+        for drop in self.droplets:
+            mask[drop.source] = mask[drop.sink] = True
+        return mask
+
     def in_array(self, cell: Cell) -> bool:
         """True if ``cell`` lies on the array."""
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
@@ -266,10 +273,14 @@ def cells_array(route: Sequence[Cell]) -> np.ndarray:
     return flat.reshape(-1, 2)
 
 
-def positions(routes: dict[int, list[Cell]], n: int) -> np.ndarray:
+def positions(
+    routes: dict[int, list[Cell]], n: int, out: np.ndarray | None = None
+) -> np.ndarray:
     """``pos[d, t]``: droplet ``d``'s cell at cycles ``0..n-1`` (parked after arrival; droplets
-    ``0..len(routes)-1``, each route at most ``n`` cells)."""
-    out = np.empty((len(routes), n, 2), dtype=np.int64)
+    ``0..len(routes)-1``, each route at most ``n`` cells); with ``out``, only the rows of the
+    droplets in ``routes`` are written into it."""
+    if out is None:
+        out = np.empty((len(routes), n, 2), dtype=np.int64)
     for d, r in routes.items():
         a = cells_array(r)
         out[d, : len(a)] = a
