@@ -10,14 +10,21 @@ machine:
   lock-step colony steps, table cells; the memo's answers, charged apart, left out of the
   fit and kept in the ratios); the model is ``_W_CALL + steps * (_W_STEP + n_ants
   / _ANTS_PER_UNIT) + cells / _CELLS_PER_UNIT`` (``scheduler/ants.py``).
-* ``minplus``: every :func:`scheduler.wavefront.cheapest_route` call of the default solver
-  (its squeezes and cell polish), its wall time (one thread, a quiet machine) against its
-  sweeps, computed cells and box cells; the model is ``70 (astar's own per call) + _W_DP *
-  sweeps + computed / _CELLS_DP + box / _BOX_DP`` (``scheduler/wavefront.py``).
+* ``minplus``: every :func:`scheduler.wavefront.cheapest_route` call of the A* + LNS and
+  the IACA + LNS solvers (their squeezes and cell polish), its wall time (one thread, a
+  quiet machine) against its sweeps, computed cells and box cells; the model is
+  ``_W_DP_CALL + _W_DP * sweeps + computed / _CELLS_DP + box / _BOX_DP``
+  (``scheduler/wavefront.py``).
+
+* ``scheduler``: the prioritised-only A* and IACA solvers (default budget), per subproblem
+  the CPU time outside the router calls against the calls and calls x droplets; the model is
+  ``BOOKKEEPING_CALL + BOOKKEEPING_DROPLET * nets`` a call (``scheduler/prioritized.py``).
 
 * ``earliest``: every :func:`scheduler.wavefront.earliest_route` call (the A* wavefront of
-  the LNS repairs) of the A* + LNS solver, its wall time against its charge (``70`` a call
-  plus its sweep units); printed as work over time per benchmark, not refitted.
+  the LNS repairs) of the A* + LNS and the IACA + LNS solvers, its wall time (less its
+  masks' units) against its sweeps, the cells of their boxes and the cycles read back; the
+  model is ``_W_REACH_CALL + _W_REACH_SWEEP * sweeps + box / _REACH_CELLS + _W_REACH_BACK *
+  cycles``.
 
 Each fit is a non-negative least squares weighted by ``1 / sqrt(CPU)`` (numpy only). The
 tables print work over CPU per benchmark for the constants in the code and for the fit.
@@ -50,10 +57,11 @@ COLONY_BENCH = ["protein_1", "in-vitro_1", "suite1/test_12_12_2", "suite1/test_2
                 "suite1/test_48_48_2", "dense32", "dense64", "dense96", "dense128"]
 MINPLUS_BENCH = ["suite1/test_24_24_1", "suite1/test_32_32_4", "suite1/test_48_48_2",
                  "dense64", "dense96", "dense128"]
-EARLIEST_BENCH = ["suite1/test_24_24_1", "suite1/test_32_32_4", "suite1/test_32_32_6",
-                  "suite1/test_48_48_2"]
-ASTAR_CALL = 70
-"""Units :mod:`scheduler.astar` charges per call on top of the sweeps (not refitted here)."""
+EARLIEST_BENCH = ["in-vitro_1", "suite1/test_24_24_1", "suite1/test_32_32_4",
+                  "suite1/test_32_32_6", "suite1/test_48_48_2", "dense64", "dense96"]
+SCHEDULER_BENCH = ["in-vitro_1", "protein_1", "suite1/test_12_12_2", "suite1/test_16_16_3",
+                   "suite1/test_24_24_1", "suite1/test_32_32_6", "suite1/test_48_48_2",
+                   "suite2/benchmark_6_minsik", "dense64"]
 
 
 def _problem(name: str):
@@ -181,23 +189,25 @@ def minplus(names: list[str]) -> str:
     wavefront._min_plus, astar_mod.cheapest_route = sweep, timed
     try:
         for name in names:
-            current["name"] = name
-            route(_problem(name), router="iaca", seed=0)
+            for router in ("astar", "iaca"):
+                current["name"] = name
+                route(_problem(name), router=router, seed=0)
     finally:
         wavefront._min_plus, astar_mod.cheapest_route = real_sweep, real_route
     # The first call of a process loads the compiled kernels: left out of the fit.
     rows = rows[1:]
     c = _fit([(n, s, 1, *k) for n, s, *k in rows], 4)
-    wd, cd, bd = wavefront._W_DP, wavefront._CELLS_DP, wavefront._BOX_DP
+    wc, wd, cd, bd = (wavefront._W_DP_CALL, wavefront._W_DP, wavefront._CELLS_DP,
+                      wavefront._BOX_DP)
     lines = [
         f"## Min-plus sweep ({len(rows)} calls)", "",
-        f"Fit: {c[0]:.0f} a call (astar charges {ASTAR_CALL}), {c[1]:.2f} a sweep, one unit per "
+        f"Fit: {c[0]:.0f} a call, {c[1]:.2f} a sweep, one unit per "
         f"{1 / c[2] if c[2] else float('inf'):.0f} computed cells and per "
-        f"{1 / c[3] if c[3] else float('inf'):.0f} box cells (in the code: {wd}, {cd}, {bd}).",
-        "",
+        f"{1 / c[3] if c[3] else float('inf'):.0f} box cells (in the code: {wc}, {wd}, {cd}, "
+        f"{bd}).", "",
         *_head(names, rows),
         "| work / time, the code | " + " | ".join(_ratios(
-            rows, names, lambda r: ASTAR_CALL + wd * r[2] + r[3] / cd + r[4] / bd)) + " |",
+            rows, names, lambda r: wc + wd * r[2] + r[3] / cd + r[4] / bd)) + " |",
         "| work / time, the fit | " + " | ".join(_ratios(
             rows, names, lambda r: c[0] + c[1] * r[2] + c[2] * r[3] + c[3] * r[4])) + " |",
     ]
@@ -205,45 +215,125 @@ def minplus(names: list[str]) -> str:
 
 
 def earliest(names: list[str]) -> str:
-    """Work over time of the A* wavefront's calls; a markdown section."""
-    from scheduler import route
+    """Fit the A* wavefront's charges; a markdown section."""
+    from scheduler import route, wavefront
 
     astar_mod = sys.modules["scheduler.astar"]
-    real = astar_mod.earliest_route
     rows: list[tuple] = []
+    real_sweep, real_check = wavefront._reach, wavefront._check
+    real_route = astar_mod.earliest_route
+    last: dict = {}
     current = {"name": ""}
 
-    def timed(*args, stats=None, **kwargs):
-        before = stats.sweep_units if stats is not None else 0
-        t0 = time.perf_counter()
-        out = real(*args, stats=stats, **kwargs)
-        dt = time.perf_counter() - t0
-        units = (stats.sweep_units - before) if stats is not None else 0
-        rows.append((current["name"], dt, units))
+    def sweep(*args):
+        last["counts"] = out = real_sweep(*args)
         return out
 
-    astar_mod.earliest_route = timed
+    def check(*args):
+        last["masks"] = out = real_check(*args)
+        return out
+
+    def timed(*args, **kwargs):
+        last.clear()
+        t0 = time.perf_counter()
+        out = real_route(*args, **kwargs)
+        dt = time.perf_counter() - t0
+        if "counts" in last:
+            _, sweeps, boxed = last["counts"]
+            back = len(out) - 1 if out is not None else 0
+            # The masks' units (a rule shared with the heap search) are not refitted here.
+            rows.append((current["name"], dt - last["masks"] / 1e6, sweeps, boxed, back,
+                         last["masks"]))
+        return out
+
+    wavefront._reach, wavefront._check, astar_mod.earliest_route = sweep, check, timed
     try:
         for name in names:
-            current["name"] = name
-            route(_problem(name), router="astar", seed=0)
+            for router in ("astar", "iaca"):
+                current["name"] = name
+                route(_problem(name), router=router, seed=0)
     finally:
-        astar_mod.earliest_route = real
+        wavefront._reach, wavefront._check, astar_mod.earliest_route = (
+            real_sweep, real_check, real_route)
+    rows = rows[1:]  # the first call of a process loads the compiled kernels
+    c = _fit([(n, s, 1, *k[:3]) for n, s, *k in rows], 4)
+    wc, ws, cs, wb = (wavefront._W_REACH_CALL, wavefront._W_REACH_SWEEP,
+                      wavefront._REACH_CELLS, wavefront._W_REACH_BACK)
     lines = [
-        f"## A* wavefront, `earliest_route` ({len(rows)} calls of A* + LNS, charged "
-        f"{ASTAR_CALL} a call plus its sweep units; not refitted)", "",
+        f"## A* wavefront, `earliest_route` ({len(rows)} calls of A* + LNS and IACA + LNS)", "",
+        f"Fit: {c[0]:.0f} a call, {c[1]:.2f} a sweep, one unit per "
+        f"{1 / c[2] if c[2] else float('inf'):.0f} box cells, {c[3]:.2f} a cycle read back "
+        f"(in the code: {wc}, {ws}, {cs}, {wb}).", "",
         *_head(names, rows),
         "| time s | " + " | ".join(
             f"{sum(r[1] for r in rows if r[0] == n):.2f}" for n in names) + " |",
-        "| work / time | " + " | ".join(
-            _ratios(rows, names, lambda r: ASTAR_CALL + r[2])) + " |",
+        "| work / time, the code | " + " | ".join(_ratios(
+            rows, names, lambda r: wc + ws * r[2] + r[3] / cs + wb * r[4])) + " |",
+        "| work / time, the fit | " + " | ".join(_ratios(
+            rows, names, lambda r: c[0] + c[1] * r[2] + c[2] * r[3] + c[3] * r[4])) + " |",
+    ]
+    return "\n".join(lines)
+
+
+def scheduler_part(names: list[str]) -> str:
+    """Fit the prioritised scheduler's bookkeeping per router call; a markdown section."""
+    from scheduler import prioritized
+    from scheduler.solvers import make_solver
+
+    rows: list[tuple] = []
+    real = prioritized.PrioritizedScheduler._call
+    inside = {"s": 0.0, "n": 0}
+
+    def timed(self, *args):
+        t0 = time.process_time()
+        try:
+            return real(self, *args)
+        finally:
+            inside["s"] += time.process_time() - t0
+            inside["n"] += 1
+
+    prioritized.PrioritizedScheduler._call = timed
+    try:
+        for name in names:
+            problem = _problem(name)
+            for router in ("astar", "iaca"):
+                for sub in problem.subproblems:
+                    inside.update(s=0.0, n=0)
+                    t0 = time.process_time()
+                    got = make_solver(router, seed=0, improve=False).solve(problem, sub)
+                    cpu = time.process_time() - t0
+                    n = sum(len(net.sources) for net in sub.nets)  # droplets
+                    # The time outside the router calls against the calls and their droplets.
+                    rows.append((name, cpu - inside["s"], inside["n"], inside["n"] * n, 1,
+                                 cpu, got.work))
+    finally:
+        prioritized.PrioritizedScheduler._call = real
+    c = _fit(rows, 3)  # the third column: what a subproblem costs once (views, bounds)
+    a, b = prioritized.BOOKKEEPING_CALL, prioritized.BOOKKEEPING_DROPLET
+    lines = [
+        f"## Scheduler bookkeeping per router call ({sum(r[2] for r in rows)} calls of the "
+        "A* and IACA prioritised-only solvers)", "",
+        f"Fit of the time outside the router calls: {c[0]:.0f} a call, {c[1]:.1f} a call per "
+        f"droplet of the subproblem (in the code: {a}, {b}), and {c[2]:.0f} a subproblem "
+        "(not charged).", "",
+        "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|",
+        "| calls | " + " | ".join(str(sum(r[2] for r in rows if r[0] == n)) for n in names)
+        + " |",
+        "| bookkeeping / time outside, the code | " + " | ".join(
+            _ratios(rows, names, lambda r: a * r[2] + b * r[3])) + " |",
+        "| bookkeeping / time outside, the fit | " + " | ".join(
+            _ratios(rows, names, lambda r: c[0] * r[2] + c[1] * r[3] + c[2] * r[4])) + " |",
+        "| whole work / CPU, the code | " + " | ".join(
+            f"{sum(r[6] for r in rows if r[0] == n) / sum(r[5] for r in rows if r[0] == n):.2f}"
+            for n in names) + " |",
     ]
     return "\n".join(lines)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--part", choices=("colony", "minplus", "earliest", "all"), default="all")
+    ap.add_argument("--part", choices=("colony", "minplus", "earliest", "scheduler", "all"),
+                    default="all")
     ap.add_argument("--bench", nargs="*", help="benchmarks (default: the part's own list)")
     ap.add_argument("--out", default=str(HERE / "results" / "calibrate_work"))
     args = ap.parse_args()
@@ -257,6 +347,9 @@ def main() -> None:
         print(parts[-1], flush=True)
     if args.part in ("earliest", "all"):
         parts.append(earliest(args.bench or EARLIEST_BENCH))
+        print(parts[-1], flush=True)
+    if args.part in ("scheduler", "all"):
+        parts.append(scheduler_part(args.bench or SCHEDULER_BENCH))
         print(parts[-1], flush=True)
     atomic_write_text(Path(args.out).with_suffix(".md"), "\n\n".join(parts) + "\n")
 

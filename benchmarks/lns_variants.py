@@ -45,7 +45,8 @@ from scheduler.astar import AStarRouter, SearchStats, astar  # noqa: E402
 from scheduler.base import Goal  # noqa: E402
 from scheduler.budget import OutOfBudget  # noqa: E402
 from scheduler.lns import LNSSolver  # noqa: E402
-from scheduler.prioritized import BOOKKEEPING, PrioritizedScheduler, units_of  # noqa: E402
+from scheduler.polish import CALL_FACTOR  # noqa: E402
+from scheduler.prioritized import PrioritizedScheduler, units_of  # noqa: E402
 from scheduler.view import Reservations, positions  # noqa: E402
 
 
@@ -143,7 +144,7 @@ class ConflictLNS(LNSSolver):
                 path = astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                              soft_zone=soft.zone, penalty=target + 1, stats=stats)
             finally:
-                budget.charge(BOOKKEEPING * stats.units())
+                budget.charge(CALL_FACTOR * stats.units())
             if path is None:
                 soft.hold(d, drop.source)
                 return False

@@ -31,7 +31,7 @@ cycle rather than one heap operation per state): a route of the same cost (the s
 arrival; the same soft-zone cost), with its own ties; ``method="heap"`` forces the loop below.
 
 Work (:class:`AStarRouter` ``work``, :mod:`scheduler.budget` units, ~1 us of the reference
-machine): per call 70, per expansion 1, per pushed state 1, and one per 400 mask cells
+machine): per heap-search call 70, per expansion 1, per pushed state 1, and one per 400 mask cells
 built (the time slices of the open states, the static BFS, the merge heuristic's scans).
 Fitted by least squares to the per-call CPU time of the calls the prioritised scheduler makes
 on protein_1, in-vitro_1, suite1/test_12_12_2 and suite1/test_24_24_1 on the project VM
@@ -66,7 +66,8 @@ METHODS = ("auto", "heap")
 """How :func:`astar` searches: the wavefront where it applies, or always the heap."""
 
 _W_CALL = 70
-"""Work units per call (the open-state slices and goal tables aside)."""
+"""Work units per call of the heap search (the open-state slices and goal tables aside; a
+call the wavefront serves charges its own, :mod:`scheduler.wavefront`)."""
 _W_EXPANSION = 1
 """Work units per expanded state."""
 _W_PUSH = 1
@@ -84,12 +85,15 @@ class SearchStats:
     pushes: int = 0
     cells: int = 0
     """Mask cells built: time slices of the open states, static BFS, merge-heuristic scans."""
+    sweep_calls: int = 0
+    """Calls the wavefront served (charged their own per-call part, in ``sweep_units``)."""
     sweep_units: int = 0
     """Work of the wavefront sweeps (:mod:`scheduler.wavefront`), already in units."""
 
     def add(self, other: SearchStats) -> None:
         """Add ``other``'s counts to these."""
         self.calls += other.calls
+        self.sweep_calls += other.sweep_calls
         self.expansions += other.expansions
         self.pushes += other.pushes
         self.cells += other.cells
@@ -98,7 +102,7 @@ class SearchStats:
     def units(self) -> int:
         """The work of these counts in :mod:`scheduler.budget` units (module doc)."""
         return (
-            self.calls * _W_CALL
+            (self.calls - self.sweep_calls) * _W_CALL
             + self.expansions * _W_EXPANSION
             + self.pushes * _W_PUSH
             + self.cells // _CELLS_PER_UNIT
@@ -417,6 +421,7 @@ def astar(
         return None
     if method == "auto" and max_expansions is None and handles(view, d, goal):
         # The wavefront reads one slice of the reservations per sweep (in its sweep units).
+        stats.sweep_calls += 1
         if soft_zone is None:
             return earliest_route(view, res, d, start, t0, goal, deadline, stats=stats)
         return cheapest_route(view, res, d, start, t0, goal, deadline, soft_zone, penalty,

@@ -87,9 +87,12 @@ REPAIR_ROUTERS = ("astar", "same")
 POLISH_FLOOR = 3.0
 """Reference seconds of work the search at the bound may always take (see ``polish_work``)."""
 
-ROUND_WORK = 300
-"""Work units charged per LNS round besides its repairs and reservation updates: choosing the
-neighbourhood and comparing objectives (0.3-0.4 ms a round on suite2/benchmark_6)."""
+ROUND_WORK, ROUND_WORK_DROPLET = 40, 17
+"""Work units charged per LNS round besides its repairs and reservation updates, a part per
+round and a part per droplet: choosing the neighbourhood (the routes' positions, the
+blockers' conflict checks) and comparing objectives (0.25 ms a round on
+suite2/benchmark_6_minsik's 12 droplets, 0.5-0.6 ms on Suite I's 24 and 32; measured as the
+time of a round outside its repairs and squeezes)."""
 
 SQUEEZE_STALE = 5
 """LNS rounds without a gain before a new latest arrival is squeezed: while the rounds
@@ -508,7 +511,7 @@ class LNSSolver:
             # neighbourhood and the objectives (routes and ``res`` agree here).
             used, seen = res.work - seen, res.work
             try:
-                budget.charge(used + ROUND_WORK)
+                budget.charge(used + ROUND_WORK + ROUND_WORK_DROPLET * len(view.droplets))
             except OutOfBudget:
                 break
         return routes
@@ -560,10 +563,10 @@ class LNSSolver:
         got: Routes = {}
         ok = True
         for u in order:
-            # The round charges ``res``'s updates itself, so the router's work counts once
-            # (with the scheduler's factor 2 as well, the repairs' CPU was 0.53-0.57 of their
-            # charge on 24_24_1, 24_24_5, 32_32_4 and 32_32_6).
-            placed = self._repairer.route_unit(view, res, u, cap, budget, bookkeeping=1)
+            # The round charges ``res``'s updates itself, so only the router's work counts
+            # (with the scheduler's bookkeeping as well, the repairs' CPU was 0.53-0.57 of
+            # their charge on 24_24_1, 24_24_5, 32_32_4 and 32_32_6).
+            placed = self._repairer.route_unit(view, res, u, cap, budget, bookkeeping=False)
             if placed is None:
                 ok = False
                 break

@@ -53,7 +53,7 @@ from dmfb.model import Cell
 from scheduler.astar import SearchStats, astar
 from scheduler.base import Goal
 from scheduler.budget import Budget, OutOfBudget
-from scheduler.prioritized import BOOKKEEPING, Unit
+from scheduler.prioritized import Unit
 from scheduler.view import Reservations, TimeExpandedView, cells_array, positions
 
 __all__ = ["CELL_PENALTY", "MOVE_WORK", "PARTNERS", "SHARE_DISCOUNT", "pins_of", "polish_cells"]
@@ -65,6 +65,10 @@ zone; 8, 16 and 50 gave the same cells on in-vitro_1 before 3-pin nets took part
 MOVE_WORK = 100
 """Work units charged per move besides its A* calls and reservation updates: choosing the
 nets and comparing the objectives (about 0.1 ms a move on in-vitro_1 and protein_1)."""
+
+CALL_FACTOR = 2
+"""The polish charges each of its A* calls this many times its units (the nets' holds and
+the soft zone around a call; not refitted since the wavefront's charges were)."""
 
 SHARE_DISCOUNT = 2
 """Of :data:`CELL_PENALTY`, what a new cell costs less where a droplet still to be re-routed
@@ -214,7 +218,7 @@ class _Polish:
         finally:
             if path is None:
                 self.res.hold(d, drop.source)
-            self.budget.charge(BOOKKEEPING * stats.units())
+            self.budget.charge(CALL_FACTOR * stats.units())
 
     def near(self, u: Unit, k: int) -> list[Unit]:
         """Net ``u`` and the ``k`` nets whose routes come closest to it (ties at random)."""

@@ -63,10 +63,17 @@ def _dist(a: Cell, b: Cell) -> int:
     return abs(a[0] - b[0]) + abs(a[1] - b[1])
 
 
-BOOKKEEPING = 2
-"""The scheduler charges each router call this many times the router's own work: its own
-bookkeeping around a call (reservations, conflict checks, holds) measured at about as much
-again (CPU over counted work 1.6-2.3 on Suite I files and dense 32 x 32 chips)."""
+BOOKKEEPING_CALL, BOOKKEEPING_DROPLET = 77, 8
+"""Units the scheduler charges per router call besides the router's own work: its
+bookkeeping around a call (reservations, holds, conflict checks against the routed nets),
+a part per call and a part per droplet of the subproblem. Fitted to the CPU time outside the
+router calls of the prioritised-only A* and IACA solvers on assays, Suite I and II files and
+a dense chip (``benchmarks/calibrate_work.py --part scheduler``)."""
+
+
+def bookkeeping(view: TimeExpandedView) -> int:
+    """The scheduler's units per router call on ``view`` (:data:`BOOKKEEPING_CALL`)."""
+    return round(BOOKKEEPING_CALL + BOOKKEEPING_DROPLET * len(view.droplets))
 
 
 def units_of(view: TimeExpandedView) -> list[Unit]:
@@ -259,7 +266,7 @@ class PrioritizedScheduler:
         self.improve_tries = improve_tries
         self.stats: dict[str, int] = {}
         self._budget = Budget(0.0)
-        self._bookkeeping: float = BOOKKEEPING
+        self._bookkeeping = True
 
     def get_params(self) -> dict:
         """The constructor parameters (scikit-learn style); ``router`` is the router object."""
@@ -291,7 +298,8 @@ class PrioritizedScheduler:
         try:
             return self.router(view, res, d, start, t0, goal, deadline)
         finally:
-            self._budget.charge(self._bookkeeping * (self.router.work - w0))
+            own = bookkeeping(view) if self._bookkeeping else 0
+            self._budget.charge(self.router.work - w0 + own)
 
     def _route_unit(
         self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int,
@@ -365,12 +373,12 @@ class PrioritizedScheduler:
 
     def route_unit(
         self, view: TimeExpandedView, res: Reservations, u: Unit, deadline: int, budget: Budget,
-        bookkeeping: float = BOOKKEEPING,
+        bookkeeping: bool = True,
     ) -> dict[int, list[Cell]] | None:
         """Route net ``u`` around what ``res`` holds and reserve it (None: no route by
-        ``deadline``, ``res`` unchanged but for the holds), charging ``budget``
-        ``bookkeeping`` times the router's work (a caller that charges ``res.work`` itself
-        passes 1)."""
+        ``deadline``, ``res`` unchanged but for the holds), charging ``budget`` the router's
+        work and, with ``bookkeeping``, the scheduler's own per call (a caller that charges
+        ``res.work`` and its own checks passes False)."""
         saved = self._budget, self._bookkeeping
         self._budget, self._bookkeeping = budget, bookkeeping
         try:

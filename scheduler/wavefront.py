@@ -5,29 +5,26 @@ droplet can occupy at each cycle: ``reach[t+1] = grow(reach[t]) & open[t+1]``, w
 adds the four neighbours (a stall keeps the cell) and ``open`` is the
 :class:`~scheduler.view.Reservations` mask. The first cycle at which the sink is reached and
 can be held for good is the earliest arrival, the same one space-time A* finds; the route is
-read back through the stored sweeps. Each breadth-first sweep is a handful of numpy
-operations on one ``width x height`` array, so a search costs the same whatever the
-congestion, where A* pays per expanded state in Python.
+read back through the stored sweeps. A search costs the same whatever the congestion, where
+A* pays per expanded state in Python.
 
 Read back, a route prefers (from the sink backwards) cells that other routed droplets already
 use, so the solution uses fewer cells; then a stall, then the four steps in
 :data:`~scheduler.view.STEPS` order. The choice is deterministic.
 
 Handled here: a fixed sink (``Goal(cell)``, with or without ``park``), plain
-(:func:`earliest_route`) or with soft zones (:func:`cheapest_route`). A ``follow`` goal (a
-3-pin merge) and droplets starting inside a blockage are left to the heap search of
-:func:`scheduler.astar.astar`.
+(:func:`earliest_route`) or with soft zones (:func:`cheapest_route`, min-plus: a cost per
+cell and cycle). A ``follow`` goal (a 3-pin merge) and droplets starting inside a blockage
+are left to the heap search of :func:`scheduler.astar.astar`.
 
-The soft-zone sweep (:func:`cheapest_route`, min-plus: a cost per cell and cycle) runs in the
-squeezes and the cell polish thousands of times a case, so it is compiled with numba: one loop
-per cycle over the box of cells still within reach of the start and, by the deadline, of the
-sink, where numpy would make a dozen calls over the whole array.
+Both sweeps run thousands of times a case (the LNS repairs, the squeezes, the cell polish),
+so both are compiled with numba: one loop per cycle over the box of cells still within reach
+of the start (and, for the min-plus sweep, of the sink by the deadline), where numpy would
+make several calls over the whole array per cycle.
 
 Work (:mod:`scheduler.budget` units, added to :class:`~scheduler.astar.SearchStats`
-``sweep_units``): per sweep a fixed part and one unit per so many cells (the breadth-first
-sweep: numpy's call overhead dominates small chips, the cells big ones, plus a few per cycle
-read back, measured on 12 x 12 to 192 x 192 arrays; the min-plus sweep: the cells of its box,
-fitted on 12 x 12 to 96 x 96), about a microsecond a unit on the project VM.
+``sweep_units``): a part per call, per sweep, per cell of the sweeps' boxes and per cycle
+read back, fitted to the calls' time (about a microsecond a unit on the project VM).
 
 >>> from dmfb.model import Net, Problem, Subproblem
 >>> from scheduler.base import Goal
@@ -56,20 +53,19 @@ if TYPE_CHECKING:
 
 __all__ = ["cheapest_route", "earliest_route", "handles"]
 
-_W_SWEEP, _CELLS_SWEEP = 8, 1000
-"""A breadth-first sweep: 8 units, plus one per 1000 cells (7.5 us at 12 x 12, 39 us at 192)."""
-_W_DP, _CELLS_DP, _BOX_DP = 1, 200, 800
-"""A min-plus sweep (compiled, read-back included): 1 unit, plus one per 200 cells it
-computes (those of its box within reach of the start and of the sink, Manhattan) and one per
-800 cells of the box (those it only marks unreachable). Fitted to the time of the
-:func:`cheapest_route` calls of the default solver (its squeezes and cell polish) on Suite I's
-24_24_1, 32_32_4 and 48_48_2 and dense 64 to 128 chips (``benchmarks/scale.py``) on the
-project VM (AMD EPYC): with the call's own 70 units (:mod:`scheduler.astar`), work over CPU
-1.23 / 1.15 / 1.01 / 0.92 / 1.02 / 1.04 when fitted (one unit per 200 cells of the whole box,
-the rule before the sweep kept to the reach: 1.35 / 1.33 / 1.31 / 1.19 / 1.34 / 1.49);
-``benchmarks/calibrate_work.py`` refits and prints the ratios."""
-_W_BACK = 4
-"""Units per cycle :func:`earliest_route` reads back (a Python step over five moves)."""
+_W_REACH_CALL, _W_REACH_SWEEP, _REACH_CELLS, _W_REACH_BACK = 25, 0.23, 256, 0.41
+"""A breadth-first search (:func:`earliest_route`, compiled): 25 units a call, 0.23 a sweep,
+one per 256 cells of the sweeps' boxes and 0.41 a cycle read back."""
+_W_DP_CALL, _W_DP, _CELLS_DP, _BOX_DP = 53, 0.95, 222, 851
+"""A min-plus search (:func:`cheapest_route`, compiled): 53 units a call, 0.95 a sweep, one
+per 222 cells it computes (those of its box within reach of the start and of the sink,
+Manhattan) and one per 851 cells of the box (those it only marks unreachable).
+
+Both are fitted to the time of the calls the default solvers make (A* + LNS and IACA + LNS;
+the squeezes, the cell polish and the LNS repairs) on Suite I and dense chips on the project
+VM (AMD EPYC); ``benchmarks/calibrate_work.py`` refits them and prints work over time per
+benchmark. A call the wavefront serves pays no heap-search call units
+(:class:`~scheduler.astar.SearchStats`)."""
 _MASK_CELLS = 400
 """Mask cells per unit where a droplet's masks of every cycle must be built (net-mates, waste
 partners; as :mod:`scheduler.astar` counts them)."""
@@ -97,6 +93,7 @@ def earliest_route(
     spent = _check(view, res, d, goal, "earliest_route", t0, deadline)
     if spent is None:
         return None
+    spent += _W_REACH_CALL
     try:
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
@@ -107,30 +104,21 @@ def earliest_route(
         sx, sy = goal.cell
         x0, y0 = start
         through = _through(view, goal.cell)
-        grid = np.zeros((w + 2, h + 2), dtype=bool)
-        inner = grid[1:-1, 1:-1]
-        inner[x0, y0] = True
-        sweeps = [inner.copy()]
-        arrival = None
-        grown = np.empty((w, h), dtype=bool)
-        for t in range(t0 + 1, deadline + 1):
-            np.logical_or(inner, grid[:-2, 1:-1], out=grown)
-            grown |= grid[2:, 1:-1]
-            grown |= grid[1:-1, :-2]
-            grown |= grid[1:-1, 2:]
-            spent += _W_SWEEP + w * h // _CELLS_SWEEP
-            if grown[sx, sy] and col[min(t, last)]:
-                arrival = t
-                break
-            np.logical_and(grown, res.allowed_mask(d, t), out=inner)
-            inner &= through
-            if not inner.any():
-                return None
-            sweeps.append(inner.copy())
-        if arrival is None:
+        mode, closed = _closed(view, res, d)
+        args = (closed, mode, through, t0, deadline, x0, y0, sx, sy, np.ascontiguousarray(col))
+        cycles = deadline - t0 + 1
+        layers = _bool_buffer(cycles, w, h)
+        arrival, sweeps, boxed = _reach(*args, layers)
+        if arrival == _MORE:  # a long search: all its layers afresh (counted once, as one)
+            layers = np.empty((cycles, w, h), dtype=np.bool_)
+            arrival, sweeps, boxed = _reach(*args, layers)
+        spent += round(_W_REACH_SWEEP * sweeps + boxed / _REACH_CELLS)
+        if arrival < 0:
             return None
-        spent += _W_BACK * len(sweeps)
-        return _read_back(res, sweeps, goal.cell)
+        n = arrival - t0
+        spent += round(_W_REACH_BACK * n)
+        path = _reach_back(layers, n, x0, y0, sx, sy, res.used_counts, _MOVES)
+        return [tuple(c) for c in path.tolist()]
     finally:
         if stats is not None:
             stats.sweep_units += spent
@@ -158,6 +146,17 @@ def _through(view: TimeExpandedView, sink: Cell) -> np.ndarray:
     return through
 
 
+def _closed(view: TimeExpandedView, res: Reservations, d: int) -> tuple[int, np.ndarray]:
+    """What the reservations close to droplet ``d``, for the compiled sweeps: nothing (no
+    route reserved, as in the squeezes), the zone counts, or the masks of every cycle of a
+    droplet with a net-mate or waste partner (some zones do not count for it)."""
+    if not res.routes:
+        return _OPEN, res.zone
+    if not view.may_be_exempt(d):
+        return _ZONE, res.zone
+    return _MASK, res.allowed_masks(d)
+
+
 def _goal_column(
     view: TimeExpandedView, res: Reservations, d: int, start: Cell, t0: int, goal: Goal
 ) -> np.ndarray | None:
@@ -171,30 +170,6 @@ def _goal_column(
     if not res.allowed_column(d, start)[min(t0, len(col) - 1)]:
         return None
     return col
-
-
-def _read_back(res: Reservations, sweeps: list[np.ndarray], sink: Cell) -> list[Cell]:
-    """The route through ``sweeps`` (one per cycle from the start on) that ends at ``sink``
-    one cycle after the last sweep."""
-    used = res.used_counts
-    out = [sink]
-    x, y = sink
-    for k in range(len(sweeps) - 1, -1, -1):
-        reach = sweeps[k]
-        w, h = reach.shape
-        best = None
-        for dx, dy in STEPS:
-            px, py = x + dx, y + dy
-            if 0 <= px < w and 0 <= py < h and reach[px, py]:
-                if used[px, py]:
-                    best = (px, py)
-                    break
-                if best is None:
-                    best = (px, py)
-        x, y = best
-        out.append(best)
-    out.reverse()
-    return out
 
 
 def cheapest_route(
@@ -219,6 +194,7 @@ def cheapest_route(
     spent = _check(view, res, d, goal, "cheapest_route", t0, deadline)
     if spent is None:
         return None
+    spent += _W_DP_CALL
     try:
         col = _goal_column(view, res, d, start, t0, goal)
         if col is None:
@@ -234,14 +210,7 @@ def cheapest_route(
         park = np.cumsum(zs[::-1])[::-1] * penalty + forever
         off = np.ones((w + 2, h + 2), dtype=np.bool_)  # the border and what ``through`` bars
         off[1:-1, 1:-1] = ~_through(view, goal.cell)
-        # What the reservations close: nothing (the squeeze's), the zone counts, or the
-        # masks of a droplet with a net-mate or waste partner (some zones do not count).
-        if not res.routes:
-            mode, closed = _OPEN, res.zone
-        elif not view.may_be_exempt(d):
-            mode, closed = _ZONE, res.zone
-        else:
-            mode, closed = _MASK, res.allowed_masks(d)
+        mode, closed = _closed(view, res, d)
         soft = np.ascontiguousarray(soft_zone)
         args = (soft, penalty, off.reshape(-1), closed, mode, t0, deadline, start[0],
                 start[1], sx, sy, np.ascontiguousarray(col), zs, park)
@@ -251,7 +220,7 @@ def cheapest_route(
         if best_t == _MORE:  # a long search: all its layers afresh (counted once, as one)
             layers = np.empty((cycles, cells), dtype=np.int32)
             best_t, sweeps, swept, boxed = _min_plus(*args, layers)
-        spent += _W_DP * sweeps + swept // _CELLS_DP + boxed // _BOX_DP
+        spent += round(_W_DP * sweeps + swept / _CELLS_DP + boxed / _BOX_DP)
         if best_t < 0:
             return None
         path = _cost_back(layers, best_t - t0, w, h, sx, sy, soft, penalty, t0,
@@ -263,24 +232,35 @@ def cheapest_route(
 
 
 _OPEN, _ZONE, _MASK = 0, 1, 2
-"""How :func:`_min_plus` reads ``closed``: nothing closed, closed where the zone count is
-not 0, closed where the allowed mask is False."""
+"""How the compiled sweeps read ``closed`` (:func:`_closed`): nothing closed, closed where the
+zone count is not 0, closed where the allowed mask is False."""
 
 _BIG = 1 << 30
 """The cost of an unreachable state (a finite cost stays far below it)."""
 
 _MORE = -2
-"""What :func:`_min_plus` returns for the arrival when ``out`` holds too few layers."""
+"""What :func:`_min_plus` and :func:`_reach` return for the arrival when ``out`` holds too few
+layers."""
 
 _MOVES = np.array(STEPS, dtype=np.int64)
 """:data:`~scheduler.view.STEPS` as an array, passed to the compiled read-back (a compiled
 function caches the globals of other modules it reads, whatever becomes of them)."""
 
 _BUFFERS = threading.local()
-"""Per thread: the cost layers kept between :func:`cheapest_route` calls (fresh arrays of a
-big chip's size cost more in page faults than the sweeps that fill them)."""
+"""Per thread: the layers kept between calls (fresh arrays of a big chip's size cost more in
+page faults than the sweeps that fill them)."""
 _BUFFER_BYTES = 64 << 20
 """At most this many bytes of layers kept."""
+
+
+def _bool_buffer(cycles: int, w: int, h: int) -> np.ndarray:
+    """Up to ``cycles`` reach layers of ``w x h`` for :func:`_reach`, kept per thread as
+    :func:`_buffer` keeps the cost layers."""
+    rows = min(cycles, max(2, _BUFFER_BYTES // (w * h)))
+    buf = getattr(_BUFFERS, "reach", None)
+    if buf is None or buf.shape[1:] != (w, h) or buf.shape[0] < rows:
+        buf = _BUFFERS.reach = np.empty((rows, w, h), dtype=np.bool_)
+    return buf[:rows]
 
 
 def _buffer(cycles: int, cells: int) -> np.ndarray:
@@ -402,3 +382,86 @@ def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used, moves
         target = layer[(x + 1) * hp + y + 1] - 1 - soft[min(t0 + k, zlast), x, y] * penalty
     return path
 
+
+@njit(cache=True, nogil=True)
+def _grown(prev, x, y, pa, pb, qa, qb):  # pragma: no cover - compiled
+    """Is ``(x, y)`` or one of its four neighbours set in ``prev``, read only inside the box
+    ``[pa, pb] x [qa, qb]`` (outside it the layer holds garbage)?"""
+    if pa <= x <= pb and qa <= y <= qb and prev[x, y]:
+        return True
+    if pa <= x - 1 <= pb and qa <= y <= qb and prev[x - 1, y]:
+        return True
+    if pa <= x + 1 <= pb and qa <= y <= qb and prev[x + 1, y]:
+        return True
+    if pa <= x <= pb and qa <= y - 1 <= qb and prev[x, y - 1]:
+        return True
+    return pa <= x <= pb and qa <= y + 1 <= qb and prev[x, y + 1]
+
+
+@njit(cache=True, nogil=True)
+def _reach(closed, mode, through, t0, deadline, x0, y0, sx, sy, col, out
+           ):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
+    """The breadth-first sweeps of :func:`earliest_route` into ``out[k]`` (cycle ``t0 + k``),
+    each over the box of cells within ``k`` steps (Chebyshev) of the start, the only cells
+    it can reach; what lies outside that box is left as garbage. Returns (the arrival cycle,
+    -1 if none, or :data:`_MORE`; sweeps made; cells of their boxes)."""
+    w, h = through.shape
+    clast, last = closed.shape[0] - 1, col.shape[0] - 1
+    out[0, x0, y0] = True
+    sweeps, boxed = 0, 0
+    for t in range(t0 + 1, deadline + 1):
+        k = t - t0
+        if k >= out.shape[0]:
+            return _MORE, sweeps, boxed
+        sweeps += 1
+        prev = out[k - 1]
+        pa, pb = max(0, x0 - k + 1), min(w - 1, x0 + k - 1)
+        qa, qb = max(0, y0 - k + 1), min(h - 1, y0 + k - 1)
+        if col[min(t, last)] and _grown(prev, sx, sy, pa, pb, qa, qb):
+            return t, sweeps, boxed
+        xa, xb = max(0, x0 - k), min(w - 1, x0 + k)
+        ya, yb = max(0, y0 - k), min(h - 1, y0 + k)
+        boxed += (xb - xa + 1) * (yb - ya + 1)
+        new = out[k]
+        tc = min(t, clast)
+        alive = False
+        for x in range(xa, xb + 1):
+            for y in range(ya, yb + 1):
+                v = through[x, y] and _grown(prev, x, y, pa, pb, qa, qb)
+                if v and mode == _ZONE:
+                    v = closed[tc, x, y] == 0
+                elif v and mode == _MASK:
+                    v = closed[tc, x, y]
+                new[x, y] = v
+                alive |= v
+        if not alive:
+            return -1, sweeps, boxed
+    return -1, sweeps, boxed
+
+
+@njit(cache=True, nogil=True)
+def _reach_back(out, n, x0, y0, sx, sy, used, moves
+                ):  # pragma: no cover - compiled (the tests run it, coverage cannot see it)
+    """The route through the layers ``out[:n]`` of :func:`_reach` ending at the sink one cycle
+    after the last, as an ``(n + 1, 2)`` array from the start: from the sink backwards, the
+    first reached predecessor in ``moves`` order that another route already uses, else the
+    first."""
+    w, h = out.shape[1], out.shape[2]
+    path = np.empty((n + 1, 2), dtype=np.int64)
+    path[n, 0], path[n, 1] = sx, sy
+    x, y = sx, sy
+    for k in range(n - 1, -1, -1):
+        pa, pb = max(0, x0 - k), min(w - 1, x0 + k)
+        qa, qb = max(0, y0 - k), min(h - 1, y0 + k)
+        bx, by = -1, -1
+        for i in range(moves.shape[0]):
+            px, py = x + moves[i, 0], y + moves[i, 1]
+            if pa <= px <= pb and qa <= py <= qb and out[k, px, py]:
+                if bx < 0:
+                    bx, by = px, py
+                if used[px, py] > 0:
+                    bx, by = px, py
+                    break
+        x, y = bx, by
+        path[k, 0], path[k, 1] = x, y
+    return path

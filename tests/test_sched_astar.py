@@ -488,10 +488,12 @@ def test_router_declares_its_work_and_params():
     assert first > 0 and r.work == 2 * first  # deterministic: the same call, the same work
     stats = SearchStats()
     astar(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30, stats=stats)
-    assert stats.units() == first and stats.sweep_units >= 14 * 8  # 14 sweeps at least
+    # The wavefront served it: its own units, no heap-search call units.
+    assert stats.units() == first == stats.sweep_units and stats.sweep_calls == stats.calls == 1
     heap = SearchStats()
     astar(view, Reservations(view), 0, (0, 0), 0, Goal((7, 7)), 30, stats=heap, method="heap")
-    assert heap.expansions >= 14 and heap.sweep_units == 0
+    assert heap.expansions >= 14 and heap.sweep_units == heap.sweep_calls == 0
+    assert heap.units() >= 70 + 14
     with pytest.raises(ValueError, match="method"):
         AStarRouter(method="dfs")
     bounded = AStarRouter(max_expansions=3)

@@ -217,7 +217,7 @@ def test_give_up_stops_the_first_solution_at_its_share_of_the_budget():
     from dmfb.io import load_problem
     from scheduler.budget import Budget
 
-    problem = load_problem("suite1/test_12_12_3")  # A* seed 2 finds nothing within 1 s
+    problem = load_problem("suite1/test_12_12_2")  # A* seed 2 finds nothing within 1 s
     sub = problem.subproblems[0]
     spent = {}
     for give_up in (None, 0.4):

@@ -160,3 +160,54 @@ def test_masks_of_droplets_with_mates_are_charged_and_blocked_goals_refused():
     assert earliest_route(bview, bres, 0, (0, 0), 0, Goal((3, 3)), 30) is None
     zone = np.zeros((1, 7, 7), dtype=np.int16)
     assert cheapest_route(bview, bres, 0, (0, 0), 0, Goal((3, 3)), 30, zone, 2) is None
+
+
+def _plain_earliest(view, res, d, start, t0, sink, deadline, park):
+    """The earliest route by breadth-first sets of cells, read back with the module's rule
+    (from the sink backwards: the first reached predecessor in STEPS order that another route
+    uses, else the first): the reference for the compiled sweep."""
+    from scheduler.view import STEPS
+
+    def goal_ok(t):
+        return res.can_park(d, sink, t) if park else res.allowed(d, sink, t)
+
+    if not res.allowed(d, start, t0):
+        return None
+    if start == sink:
+        return [start] if goal_ok(t0) else None
+    layers = [{start}]
+    for t in range(t0 + 1, deadline + 1):
+        prev = layers[-1]
+        if goal_ok(t) and any((sink[0] + dx, sink[1] + dy) in prev for dx, dy in STEPS):
+            break
+        layers.append({
+            (x, y) for x in range(view.width) for y in range(view.height)
+            if (x, y) != sink and not view.blocked[x, y] and res.allowed(d, (x, y), t)
+            and any((x + dx, y + dy) in prev for dx, dy in STEPS)})
+        if not layers[-1]:
+            return None
+    else:
+        return None
+    used = res.used_counts
+    route, (x, y) = [sink], sink
+    for reach in reversed(layers):
+        options = [(x + dx, y + dy) for dx, dy in STEPS if (x + dx, y + dy) in reach]
+        x, y = next((c for c in options if used[c] > 0), options[0])
+        route.append((x, y))
+    return route[::-1]
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_earliest_route_is_the_plain_breadth_first_route(seed, monkeypatch):
+    import scheduler.wavefront as wf
+
+    view, res, d, rng = _random_case(seed)
+    drop = view.droplets[d]
+    if seed % 3 == 0:  # too few kept layers: the long-search path (fresh layers) too
+        monkeypatch.setattr(wf, "_BUFFER_BYTES", 1)
+    for park in (True, False):
+        for deadline, t0 in ((40, 0), (int(rng.integers(3, 15)), 0), (40, 3)):
+            goal = Goal(drop.sink, park=park)
+            wave = earliest_route(view, res, d, drop.source, t0, goal, deadline)
+            assert wave == _plain_earliest(view, res, d, drop.source, t0, drop.sink, deadline,
+                                           park)
