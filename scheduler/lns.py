@@ -345,15 +345,12 @@ class LNSSolver:
         res = _holding(view, wait)
         rng = np.random.default_rng(self.seed)
         try:
+            budget.charge(res.work)  # the waits' reserves; the squeeze charges its own updates
             got = squeeze(view, res, wait, view.horizon, budget.until(FEASIBLE_UNTIL), rng,
                           FEASIBLE_ROUNDS, FEASIBLE_ROUNDS // 5)
         except OutOfBudget:
             got = None
         self.stats["feasible"] = int(got is not None)
-        try:
-            budget.charge(res.work)
-        except OutOfBudget:
-            pass
         return got
 
     def _exact_whole(self, view, routes, bound, budget):
@@ -433,8 +430,14 @@ class LNSSolver:
                          or since >= self.squeeze_every)):
                 # A new latest arrival, or enough rounds since the last try moved the routes.
                 since, before = 0, key[1]
+                used, seen = res.work - seen, res.work  # the squeeze charges its own updates
+                try:
+                    budget.charge(used)
+                except OutOfBudget:
+                    break
                 routes, key, out, effort = self._squeeze(view, res, routes, key, deadline,
                                                          bound, budget, rng, effort)
+                seen = res.work
                 # A call that gained is followed by another as soon as the rounds stall, with
                 # a new share of what is left; one that did not, only after squeeze_every
                 # rounds or at a new latest arrival. (Resetting ``stale`` after a gain made
@@ -444,11 +447,6 @@ class LNSSolver:
                     self.stats["improved"] = self.stats.get("improved", 0) + 1
                     if key[1] <= bound:
                         stale = 0  # the rounds after the cell polish still run at the bound
-                used, seen = res.work - seen, res.work
-                try:
-                    budget.charge(used)
-                except OutOfBudget:
-                    break
                 if out:
                     break
             since += 1

@@ -157,8 +157,10 @@ def squeeze(
     when None is returned or :class:`~scheduler.budget.OutOfBudget` is raised. Each re-route
     is charged its A* units (without the scheduler's per-call
     :data:`~scheduler.prioritized.BOOKKEEPING_CALL`: none of its bookkeeping surrounds these
-    calls), each round :data:`ROUND_WORK` and :data:`ROUND_WORK_DROPLET` a droplet;
-    ``res``'s own update work is left to the caller (it counts it in ``res.work``).
+    calls), each round :data:`ROUND_WORK` and :data:`ROUND_WORK_DROPLET` a droplet, and
+    ``res``'s updates (``res.work``) as they are made, so that the budget ends where the work
+    does (charged after the squeeze, its updates took 3 % past a 4.5 s budget on Suite I's
+    24 x 24 files).
     """
     n = view.horizon + 2
     round_work = ROUND_WORK + ROUND_WORK_DROPLET * len(view.droplets)
@@ -166,6 +168,19 @@ def squeeze(
     empty = Reservations(view)  # the hard rules: the chip's blockages only
     weight: np.ndarray | None = None  # the breakout's, from the first round without a gain
     weighed = np.empty(0, dtype=res.zone.dtype)  # the zones with the weights, per re-route
+    seen = res.work  # the reservation updates charged so far: each charge adds the new ones
+
+    def charge(units: int) -> None:
+        nonlocal seen
+        units, seen = units + res.work - seen, res.work
+        budget.charge(units)
+
+    def settle() -> None:
+        """Charge the last updates; a spent budget shows at the caller's next check."""
+        try:
+            charge(0)
+        except OutOfBudget:
+            pass
 
     def reroute(d: int, cycles: int | None = None) -> list[Cell] | None:
         """Droplet d's cheapest route by the target through the zones (and the weights);
@@ -178,14 +193,14 @@ def squeeze(
             if weighed.shape != soft.shape:
                 weighed = np.empty_like(soft)
             soft = _add_weights(soft, weight[:cycles], weighed)
-            budget.charge(soft.size // WEIGHT_CELLS)
+            charge(soft.size // WEIGHT_CELLS)
         try:
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                          soft_zone=soft, penalty=PENALTY, stats=stats)
         finally:
             # Without the factor 2 of the scheduler's calls: a squeeze's CPU, its reservation
             # updates included, is 1.0-1.5 times its charge on 32_32_4.
-            budget.charge(stats.units())
+            charge(stats.units())
 
     def restore() -> None:
         for d in cur:
@@ -200,6 +215,7 @@ def squeeze(
             if r is None:  # no way by the target even through the others
                 res.reserve(d, routes[d])
                 restore()
+                settle()
                 return None
             res.reserve(d, r)
             cur[d] = r
@@ -218,13 +234,14 @@ def squeeze(
         best, calm = total, 0
         for _ in range(rounds):
             if total == 0:
+                settle()
                 return cur
             if total < best:
                 best, calm = total, 0
             calm += 1
             if calm > patience:
                 break  # no fewer collisions for a while: give up early
-            budget.charge(round_work)
+            charge(round_work)
             bad = np.flatnonzero(coll > 0)
             d = int(bad[int(rng.integers(len(bad)))])
             close = (np.abs(pos - pos[d][None]).max(axis=2) <= RADIUS).any(axis=1)
@@ -273,14 +290,16 @@ def squeeze(
                 weight[m - 1 : n, xs, ys] = np.minimum(weight[m - 1 : n, xs, ys] + 1,
                                                        WEIGHT_CAP)
             weighted = int(_overlaps(res.zone, pos, weight, tail)[2].sum())
-            budget.charge(round_work)  # the weights and the weighted count: another round's
+            charge(round_work)  # the weights and the weighted count: another round's
         if total == 0:
+            settle()
             return cur
     except OutOfBudget:
         _settle(res, cur)
         restore()
         raise
     restore()
+    settle()
     return None
 
 
