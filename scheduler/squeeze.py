@@ -198,9 +198,7 @@ def squeeze(
             return astar(view, empty, d, drop.source, 0, Goal(drop.sink), target,
                          soft_zone=soft, penalty=PENALTY, stats=stats)
         finally:
-            # Without the factor 2 of the scheduler's calls: a squeeze's CPU, its reservation
-            # updates included, is 1.0-1.5 times its charge on 32_32_4.
-            charge(stats.units())
+            charge(stats.units())  # the router's work alone: no scheduler bookkeeping here
 
     def restore() -> None:
         for d in cur:
