@@ -356,6 +356,7 @@ def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used, moves
     that another route already uses, else the first."""
     hp = h + 2
     zlast = soft.shape[0] - 1
+    ok = np.empty(moves.shape[0], dtype=np.bool_)
     path = np.empty((n + 1, 2), dtype=np.int64)
     path[n, 0], path[n, 1] = sx, sy
     x, y = sx, sy
@@ -368,16 +369,10 @@ def _cost_back(out, n, w, h, sx, sy, soft, penalty, t0, used, moves
                 px, py = x + moves[i, 0], y + moves[i, 1]
                 if 0 <= px < w and 0 <= py < h:
                     target = min(target, layer[(px + 1) * hp + py + 1])
-        bx, by = -1, -1
         for i in range(moves.shape[0]):
             px, py = x + moves[i, 0], y + moves[i, 1]
-            if 0 <= px < w and 0 <= py < h and layer[(px + 1) * hp + py + 1] == target:
-                if bx < 0:
-                    bx, by = px, py
-                if used[px, py] > 0:
-                    bx, by = px, py
-                    break
-        x, y = bx, by
+            ok[i] = 0 <= px < w and 0 <= py < h and layer[(px + 1) * hp + py + 1] == target
+        x, y = _pick(x, y, ok, used, moves)
         path[k, 0], path[k, 1] = x, y
         target = layer[(x + 1) * hp + y + 1] - 1 - soft[min(t0 + k, zlast), x, y] * penalty
     return path
@@ -447,21 +442,31 @@ def _reach_back(out, n, x0, y0, sx, sy, used, moves
     first reached predecessor in ``moves`` order that another route already uses, else the
     first."""
     w, h = out.shape[1], out.shape[2]
+    ok = np.empty(moves.shape[0], dtype=np.bool_)
     path = np.empty((n + 1, 2), dtype=np.int64)
     path[n, 0], path[n, 1] = sx, sy
     x, y = sx, sy
     for k in range(n - 1, -1, -1):
         pa, pb = max(0, x0 - k), min(w - 1, x0 + k)
         qa, qb = max(0, y0 - k), min(h - 1, y0 + k)
-        bx, by = -1, -1
         for i in range(moves.shape[0]):
             px, py = x + moves[i, 0], y + moves[i, 1]
-            if pa <= px <= pb and qa <= py <= qb and out[k, px, py]:
-                if bx < 0:
-                    bx, by = px, py
-                if used[px, py] > 0:
-                    bx, by = px, py
-                    break
-        x, y = bx, by
+            ok[i] = pa <= px <= pb and qa <= py <= qb and out[k, px, py]
+        x, y = _pick(x, y, ok, used, moves)
         path[k, 0], path[k, 1] = x, y
     return path
+
+
+@njit(cache=True, nogil=True)
+def _pick(x, y, ok, used, moves):  # pragma: no cover - compiled
+    """The read-backs' rule: of the predecessors ``(x, y) + moves[i]`` with ``ok[i]``, the
+    first that another route uses, else the first."""
+    bx, by = -1, -1
+    for i in range(moves.shape[0]):
+        if ok[i]:
+            px, py = x + moves[i, 0], y + moves[i, 1]
+            if used[px, py] > 0:
+                return px, py
+            if bx < 0:
+                bx, by = px, py
+    return bx, by
