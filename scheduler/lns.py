@@ -520,7 +520,7 @@ class LNSSolver:
         the whole budget is spent, the next effort); ``res`` holds the routes returned."""
         # At most a share of what is left, so that the rounds between get their turn too.
         mine = budget.share(SQUEEZE_SHARE)
-        while key[1] > bound:
+        while key[1] > bound and not mine.exhausted:  # a squeeze may end its share exactly
             self.stats["squeeze"] = self.stats.get("squeeze", 0) + 1
             try:
                 got = squeeze(view, res, routes, key[1] - 1, mine, rng,
@@ -533,7 +533,7 @@ class LNSSolver:
             effort = 1
             self.stats["squeezed"] = self.stats.get("squeezed", 0) + 1
             routes, key = got, _objective(view, got, deadline, bound, self._used)
-        return routes, key, False, effort
+        return routes, key, budget.exhausted, effort
 
     def _repair(
         self,

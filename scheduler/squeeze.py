@@ -295,6 +295,7 @@ def squeeze(
     except OutOfBudget:
         _settle(res, cur)
         restore()
+        settle()  # the updates since the last charge and those putting ``routes`` back
         raise
     restore()
     settle()

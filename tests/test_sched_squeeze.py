@@ -153,7 +153,7 @@ def test_squeeze_out_of_budget_at_any_point_leaves_the_routes_reserved(seed):
         for k in range(1, 21):
             res = _reserved(view, routes)
             before = res.zone.copy()
-            budget = Budget(full.spent * k // 21 / 1e6)
+            budget = _Watching(full.spent * k // 21 / 1e6, res)
             try:
                 got = squeeze(view, res, routes, target, budget, np.random.default_rng(seed))
             except OutOfBudget:
@@ -164,7 +164,21 @@ def test_squeeze_out_of_budget_at_any_point_leaves_the_routes_reserved(seed):
                 # Done within the budget but for its last updates' charge: the full answer,
                 # and the budget shows spent.
                 assert got == expected and budget.exhausted
+            # Every reservation update was charged, those putting the routes back included.
+            assert budget.seen_work == res.work
         assert raised >= 15
+
+
+class _Watching(Budget):
+    """A budget that notes ``res.work`` at each charge."""
+
+    def __init__(self, seconds, res):
+        super().__init__(seconds)
+        self.res, self.seen_work = res, None
+
+    def charge(self, units):
+        self.seen_work = self.res.work
+        super().charge(units)
 
 
 @pytest.mark.parametrize("seed", range(30))
