@@ -149,7 +149,9 @@ def test_masks_of_droplets_with_mates_are_charged_and_blocked_goals_refused():
     res.reserve(0, astar(view, res, 0, (0, 0), 0, Goal((6, 3)), 30, method="heap"))
     assert res.mask_cost(1) == res.zone.size * 2  # every cycle, once more for the partner
     stats = SearchStats()
-    assert earliest_route(view, res, 1, (0, 6), 0, Goal((6, 3)), 30, stats=stats) is not None
+    route = earliest_route(view, res, 1, (0, 6), 0, Goal((6, 3)), 30, stats=stats)
+    assert route is not None  # the sweep's mask mode: the partner's zone is open near the sink
+    assert route == _plain_earliest(view, res, 1, (0, 6), 0, (6, 3), 30, True)
     assert res.mask_cost(1) == 0  # cached now
     assert stats.sweep_units >= res.zone.size * 2 // 400
     # A goal inside a blockage is never reached, as with the heap search.
@@ -205,9 +207,11 @@ def test_earliest_route_is_the_plain_breadth_first_route(seed, monkeypatch):
     drop = view.droplets[d]
     if seed % 3 == 0:  # too few kept layers: the long-search path (fresh layers) too
         monkeypatch.setattr(wf, "_BUFFER_BYTES", 1)
+    empty = Reservations(view)  # no route reserved: the sweep's open mode
     for park in (True, False):
         for deadline, t0 in ((40, 0), (int(rng.integers(3, 15)), 0), (40, 3)):
             goal = Goal(drop.sink, park=park)
-            wave = earliest_route(view, res, d, drop.source, t0, goal, deadline)
-            assert wave == _plain_earliest(view, res, d, drop.source, t0, drop.sink, deadline,
-                                           park)
+            for r in (res, empty):
+                wave = earliest_route(view, r, d, drop.source, t0, goal, deadline)
+                assert wave == _plain_earliest(view, r, d, drop.source, t0, drop.sink,
+                                               deadline, park)
