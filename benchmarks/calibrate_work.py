@@ -162,40 +162,54 @@ def colony(names: list[str]) -> str:
     return "\n".join(lines)
 
 
-def minplus(names: list[str]) -> str:
-    """Fit the min-plus sweep's charges; a markdown section."""
+def _wavefront_calls(names: list[str], route_fn: str, spied: tuple[str, ...]) -> list[tuple]:
+    """Every call of ``scheduler.astar``'s ``route_fn`` (a wavefront search) in A* + LNS and
+    IACA + LNS runs of ``names``: (benchmark, wall seconds, its answer, what each function of
+    :mod:`scheduler.wavefront` named in ``spied`` last returned within it); the first call of
+    the process (it loads the compiled kernels) left out."""
     from scheduler import route, wavefront
 
     astar_mod = sys.modules["scheduler.astar"]  # the package exports a function of that name
-    rows: list[tuple] = []
-    real_sweep, real_route = wavefront._min_plus, astar_mod.cheapest_route
+    real = {f: getattr(wavefront, f) for f in spied}
+    real_route = getattr(astar_mod, route_fn)
+    calls: list[tuple] = []
     last: dict = {}
     current = {"name": ""}
 
-    def sweep(*args):
-        last["counts"] = out = real_sweep(*args)
-        return out
+    def spy(f):
+        def wrapped(*args):
+            last[f] = out = real[f](*args)
+            return out
+        return wrapped
 
     def timed(*args, **kwargs):
         last.clear()
         t0 = time.perf_counter()
         out = real_route(*args, **kwargs)
-        dt = time.perf_counter() - t0
-        if "counts" in last:
-            _, sweeps, computed, boxed = last["counts"]
-            rows.append((current["name"], dt, sweeps, computed, boxed))
+        calls.append((current["name"], time.perf_counter() - t0, out, dict(last)))
         return out
 
-    wavefront._min_plus, astar_mod.cheapest_route = sweep, timed
+    for f in spied:
+        setattr(wavefront, f, spy(f))
+    setattr(astar_mod, route_fn, timed)
     try:
         for name in names:
             for router in ("astar", "iaca"):
                 current["name"] = name
                 route(_problem(name), router=router, seed=0)
     finally:
-        wavefront._min_plus, astar_mod.cheapest_route = real_sweep, real_route
-    # The first call of a process loads the compiled kernels: left out of the fit.
-    rows = rows[1:]
+        for f in spied:
+            setattr(wavefront, f, real[f])
+        setattr(astar_mod, route_fn, real_route)
+    return calls[1:]
+
+
+def minplus(names: list[str]) -> str:
+    """Fit the min-plus sweep's charges; a markdown section."""
+    from scheduler import wavefront
+
+    rows = [(n, dt, *seen["_min_plus"][1:]) for n, dt, _, seen in
+            _wavefront_calls(names, "cheapest_route", ("_min_plus",)) if "_min_plus" in seen]
     c = _fit([(n, s, 1, *k) for n, s, *k in rows], 4)
     wc, wd, cd, bd = (wavefront._W_DP_CALL, wavefront._W_DP, wavefront._CELLS_DP,
                       wavefront._BOX_DP)
@@ -216,46 +230,16 @@ def minplus(names: list[str]) -> str:
 
 def earliest(names: list[str]) -> str:
     """Fit the A* wavefront's charges; a markdown section."""
-    from scheduler import route, wavefront
+    from scheduler import wavefront
 
-    astar_mod = sys.modules["scheduler.astar"]
     rows: list[tuple] = []
-    real_sweep, real_check = wavefront._reach, wavefront._check
-    real_route = astar_mod.earliest_route
-    last: dict = {}
-    current = {"name": ""}
-
-    def sweep(*args):
-        last["counts"] = out = real_sweep(*args)
-        return out
-
-    def check(*args):
-        last["masks"] = out = real_check(*args)
-        return out
-
-    def timed(*args, **kwargs):
-        last.clear()
-        t0 = time.perf_counter()
-        out = real_route(*args, **kwargs)
-        dt = time.perf_counter() - t0
-        if "counts" in last:
-            _, sweeps, boxed = last["counts"]
+    for n, dt, out, seen in _wavefront_calls(names, "earliest_route", ("_reach", "_check")):
+        if "_reach" in seen:
+            _, sweeps, boxed = seen["_reach"]
             back = len(out) - 1 if out is not None else 0
             # The masks' units (a rule shared with the heap search) are not refitted here.
-            rows.append((current["name"], dt - last["masks"] / 1e6, sweeps, boxed, back,
-                         last["masks"]))
-        return out
-
-    wavefront._reach, wavefront._check, astar_mod.earliest_route = sweep, check, timed
-    try:
-        for name in names:
-            for router in ("astar", "iaca"):
-                current["name"] = name
-                route(_problem(name), router=router, seed=0)
-    finally:
-        wavefront._reach, wavefront._check, astar_mod.earliest_route = (
-            real_sweep, real_check, real_route)
-    rows = rows[1:]  # the first call of a process loads the compiled kernels
+            masks = seen["_check"]
+            rows.append((n, dt - masks / 1e6, sweeps, boxed, back, masks))
     c = _fit([(n, s, 1, *k[:3]) for n, s, *k in rows], 4)
     wc, ws, cs, wb = (wavefront._W_REACH_CALL, wavefront._W_REACH_SWEEP,
                       wavefront._REACH_CELLS, wavefront._W_REACH_BACK)
