@@ -213,7 +213,6 @@ def squeeze(
             if r is None:  # no way by the target even through the others
                 res.reserve(d, routes[d])
                 restore()
-                settle()
                 return None
             res.reserve(d, r)
             cur[d] = r
@@ -232,7 +231,6 @@ def squeeze(
         best, calm = total, 0
         for _ in range(rounds):
             if total == 0:
-                settle()
                 return cur
             if total < best:
                 best, calm = total, 0
@@ -290,16 +288,15 @@ def squeeze(
             weighted = int(_overlaps(res.zone, pos, weight, tail)[2].sum())
             charge(round_work)  # the weights and the weighted count: another round's
         if total == 0:
-            settle()
             return cur
+        restore()
+        return None
     except OutOfBudget:
         _settle(res, cur)
         restore()
-        settle()  # the updates since the last charge and those putting ``routes`` back
         raise
-    restore()
-    settle()
-    return None
+    finally:
+        settle()  # the updates since the last charge, those putting ``routes`` back included
 
 
 @njit(cache=True, nogil=True)
