@@ -36,6 +36,34 @@ def machine() -> str:
     )
 
 
+SPEED_PROBE = ("suite1/test_24_24_1", "astar", 1.0)
+"""The speed probe: this bundled file, router and budget (never at its bound, so the run
+spends the whole budget)."""
+
+
+def speed_probe() -> float:
+    """CPU seconds this machine takes now for one reference second of routing work.
+
+    About 1 where the work charges were fitted (``benchmarks/calibrate_work.py``); the walls of
+    a budget-bound run scale with it, so a table that prints it says how fast the machine was.
+
+    >>> 0.2 < speed_probe() < 20
+    True
+    """
+    import time
+
+    from dmfb.io import load_problem
+    from scheduler import route
+
+    name, router, seconds = SPEED_PROBE
+    problem = load_problem(name)
+    route(problem, router=router, time_limit=0.05)  # compiles the kernels outside the timing
+    cpu = time.process_time()
+    sol = route(problem, router=router, time_limit=seconds)
+    cpu = time.process_time() - cpu
+    return cpu / max(s.work for s in sol.subproblems)
+
+
 def cpsat_optima(path: str | os.PathLike = OPTIMA) -> dict:
     """The per-benchmark CP-SAT records written by ``benchmarks/cpsat_optimum.py`` ({} if
     the file is missing)."""

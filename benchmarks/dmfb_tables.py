@@ -47,7 +47,13 @@ from scheduler import route
 from scheduler.bounds import lower_bound
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import campaign_options, engine_line, machine, merged_cpsat_optima  # noqa: E402
+from _common import (  # noqa: E402
+    campaign_options,
+    engine_line,
+    machine,
+    merged_cpsat_optima,
+    speed_probe,
+)
 
 HERE = Path(__file__).resolve().parent
 ASSAYS = ("in-vitro_1", "in-vitro_2", "protein_1", "protein_2")
@@ -490,6 +496,8 @@ def main(argv: list[str] | None = None) -> int:
     if iaca:
         where += f"; IACA {iaca}"
     print(f"# seed {args.seed}; {where}; {machine()}", flush=True)
+    speed = [speed_probe()]
+    print(f"# speed probe: {speed[0]:.2f} CPU s per reference s of work", flush=True)
     results, engine = route_campaign(
         names,
         args.seed,
@@ -501,6 +509,7 @@ def main(argv: list[str] | None = None) -> int:
         cpsat_limit=args.cpsat_limit,
     )
     print(f"# routed on: {engine}", flush=True)
+    speed.append(speed_probe())
     rows, raw = [], {}
     for name, runs in results.items():
         problem = load_problem(name)
@@ -524,7 +533,9 @@ def main(argv: list[str] | None = None) -> int:
         for x in [*record["cpsat"], *(s for r in record["routers"].values() for s in r["subs"])]:
             x.pop("cellset", None)
             x.pop("pinset", None)
-    header = f"seed {args.seed}, {where}, {machine()}; routed on: {engine}"
+    header = (f"seed {args.seed}, {where}, {machine()}; routed on: {engine}; speed probe "
+              f"{speed[0]:.2f} before, {speed[1]:.2f} after (CPU s per reference s of work: "
+              "a budget-bound run's wall scales with it)")
     print("\n" + table)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -40,13 +40,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from dmfb.model import Cell, DropletRoute, Net, Problem, Rect, Subproblem, SubproblemSolution
 from scheduler.astar import SearchStats, astar
 from scheduler.base import DropletRouter, Goal
 from scheduler.bounds import lower_bound
 from scheduler.budget import WORK_PER_SECOND, Budget, OutOfBudget, default_seconds
-from scheduler.view import Reservations, TimeExpandedView
+from scheduler.view import Reservations, TimeExpandedView, cells_array
 
 __all__ = ["PrioritizedScheduler", "Unit", "initial_order", "routes_conflict", "units_of"]
 
@@ -114,24 +115,28 @@ def initial_order(view: TimeExpandedView, units: list[Unit]) -> list[Unit]:
 
 def routes_conflict(view: TimeExpandedView, i: int, ri: list[Cell], j: int, rj: list[Cell]) -> bool:
     """True if droplets ``i`` and ``j`` on routes ``ri``, ``rj`` (parked after) break a rule."""
-    xi, yi = [c[0] for c in ri], [c[1] for c in ri]
-    xj, yj = [c[0] for c in rj], [c[1] for c in rj]
-    if min(xi) > max(xj) + 1 or min(xj) > max(xi) + 1:
-        return False  # the routes never come near each other
-    if min(yi) > max(yj) + 1 or min(yj) > max(yi) + 1:
-        return False
-    n = max(len(ri), len(rj)) + 1
-    a = np.asarray(ri)[np.minimum(np.arange(n), len(ri) - 1)]
-    b = np.asarray(rj)[np.minimum(np.arange(n), len(rj) - 1)]
-    for off in (-1, 0, 1):
-        # a at t against b at t + off
-        aa = a[max(0, -off) : n - max(0, off)]
-        bb = b[max(0, off) : n - max(0, -off)]
-        hit = np.flatnonzero((np.abs(aa - bb) <= 1).all(axis=1))
-        for k in hit:
-            ca, cb = tuple(int(v) for v in aa[k]), tuple(int(v) for v in bb[k])
-            if not view.exempt(i, j, ca, cb):
-                return True
+    kind = view.exempt_kind(i, j)
+    if kind == "mate":
+        return False  # one 3-pin net's droplets may always meet
+    sx, sy = view.droplets[i].sink
+    return _too_close(cells_array(ri), cells_array(rj), kind == "waste", sx, sy)
+
+
+@njit(cache=True, nogil=True)
+def _too_close(a, b, waste, sx, sy):  # pragma: no cover - compiled (the tests run it)
+    """Do routes ``a``, ``b`` (``(L, 2)`` cells, parked after) come within one cell of each
+    other at the same or adjacent cycles, other than where ``waste`` exempts them (both
+    inside the 3 x 3 box of the waste sink ``(sx, sy)`` they share)?"""
+    la, lb = a.shape[0], b.shape[0]
+    n = max(la, lb) + 1
+    for t in range(n):
+        ax, ay = a[min(t, la - 1), 0], a[min(t, la - 1), 1]
+        for s in range(max(t - 1, 0), min(t + 2, n)):
+            bx, by = b[min(s, lb - 1), 0], b[min(s, lb - 1), 1]
+            if abs(ax - bx) <= 1 and abs(ay - by) <= 1:
+                if not (waste and max(abs(ax - sx), abs(ay - sy)) <= 1
+                        and max(abs(bx - sx), abs(by - sy)) <= 1):
+                    return True
     return False
 
 

@@ -309,6 +309,7 @@ class Reservations:
         self.view = view
         self.routes: dict[int, list[Cell]] = {}
         self.parked: dict[int, bool] = {}
+        self._cells: dict[int, np.ndarray] = {}  # each route's cells as an (L, 2) array
         self.zone = np.zeros((view.horizon + 2, view.width, view.height), dtype=np.int16)
         self._version = 0
         self._masks: dict[int, tuple[int, np.ndarray]] = {}
@@ -334,8 +335,11 @@ class Reservations:
             return
         # Re-apply rather than repeat the last slice: un-parked holds must not be extended.
         self.zone = np.zeros((cycles, self.view.width, self.view.height), dtype=np.int16)
-        for d, route in self.routes.items():
-            self._apply(route, +1, self.parked[d])
+        self._version += 1
+        self._masks.clear()
+        self._parks.clear()
+        for d, pos in self._cells.items():
+            _zone_add(self.zone, pos, self.parked[d], +1)
 
     def _points(self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None):
         """Flat indices into an array shaped like ``zone`` (cycles < n) of the cells the route
@@ -373,13 +377,16 @@ class Reservations:
             sink = (int(pos[-1, 0]), int(pos[-1, 1]))
         return idx, sink, length
 
-    def _apply(self, route: Sequence[Cell], sign: int, park: bool = True) -> None:
+    def _apply(self, pos: np.ndarray, sign: int, park: bool) -> None:
+        """Add ``sign`` x the zones of the route of cells ``pos`` (and, for a route that moves,
+        its used cells)."""
         self._version += 1
         # Cached masks are stale now: drop them (each is cycles x cells bytes, and a big chip
         # would otherwise hold one per droplet ever asked for).
         self._masks.clear()
         self._parks.clear()
-        _zone_add(self.zone, cells_array(route), park, sign)
+        self._stamp += 1
+        _update(self.zone, self.used_counts, pos, park, sign, self._seen, self._stamp)
 
     def _cover(
         self, route: Sequence[Cell], park: bool, n: int, keep: np.ndarray | None = None
@@ -404,9 +411,8 @@ class Reservations:
         self.work += UPDATE_WORK + len(route) // UPDATE_CELLS
         self.routes[d] = list(route)
         self.parked[d] = park
-        if len(route) > 1:
-            self._count(route, +1)
-        self._apply(route, +1, park)
+        pos = self._cells[d] = cells_array(route)  # kept for the release
+        self._apply(pos, +1, park)
 
     def hold(self, d: int, cell: Cell) -> None:
         """Reserve droplet ``d`` at ``cell`` at cycle 0 only (it waits there, not yet routed)."""
@@ -416,16 +422,9 @@ class Reservations:
         """Remove droplet ``d``'s route (rip-up); returns it."""
         route = self.routes.pop(d)
         park = self.parked.pop(d)
-        if len(route) > 1:
-            self._count(route, -1)
         self.work += UPDATE_WORK + len(route) // UPDATE_CELLS
-        self._apply(route, -1, park)
+        self._apply(self._cells.pop(d), -1, park)
         return route
-
-    def _count(self, route: Sequence[Cell], sign: int) -> None:
-        """Add ``sign`` to :attr:`used_counts` on each cell the route visits (once a cell)."""
-        self._stamp += 1
-        _count_add(self.used_counts, cells_array(route), sign, self._seen, self._stamp)
 
     def _positions(self, j: int, t: int) -> list[Cell]:
         route = self.routes[j]
@@ -633,6 +632,15 @@ def _zone_add(zone, pos, park, sign):  # pragma: no cover - compiled (the tests 
             for x in range(max(sx - 1, 0), min(sx + 2, w)):
                 for y in range(max(sy - 1, 0), min(sy + 2, h)):
                     zone[t, x, y] += sign
+
+
+@njit(cache=True, nogil=True)
+def _update(zone, used, pos, park, sign, seen, stamp):  # pragma: no cover - compiled
+    """One route's reserve or release in one compiled call: its zones (:func:`_zone_add`) and,
+    for a route that moves, its used cells (:func:`_count_add`)."""
+    _zone_add(zone, pos, park, sign)
+    if pos.shape[0] > 1:
+        _count_add(used, pos, sign, seen, stamp)
 
 
 @njit(cache=True, nogil=True)

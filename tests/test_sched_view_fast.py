@@ -4,7 +4,8 @@ The numpy BFS against a plain breadth-first search over Python lists (the implem
 replaced); the used-cell counts and the zone counts kept by reserve/release (compiled)
 against the cells and zones recomputed from the routes; and the windowed mask readers
 (``allowed_at``, ``allowed_into``, ``closed_into``) against slices of ``allowed_masks``,
-net-mates and waste partners included.
+net-mates and waste partners included; the compiled pairwise check ``routes_conflict``
+against the rule read cycle pair by cycle pair.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dmfb.model import WASTE, Net, Problem, Rect, Subproblem
+from scheduler.prioritized import routes_conflict
 from scheduler.view import Reservations, TimeExpandedView
 
 
@@ -150,3 +152,33 @@ def test_used_cells_and_window_masks(seed):
             assert np.array_equal(pad[1 + xa : 1 + xb, 1:-1], ~res.allowed_mask(q, t)[xa:xb])
             assert pad[0].all() and pad[-1].all() and pad[:, 0].all() and pad[:, -1].all()
 
+
+
+def _plain_conflict(view: TimeExpandedView, i: int, ri: list, j: int, rj: list) -> bool:
+    """Some cycles t, s with |t - s| <= 1 put the droplets (parked after their routes) within
+    one cell of each other where :meth:`TimeExpandedView.exempt` does not let them be."""
+    n = max(len(ri), len(rj)) + 1
+    for t in range(n):
+        for s in range(max(t - 1, 0), min(t + 2, n)):
+            a, b = ri[min(t, len(ri) - 1)], rj[min(s, len(rj) - 1)]
+            if max(abs(a[0] - b[0]), abs(a[1] - b[1])) <= 1 and not view.exempt(i, j, a, b):
+                return True
+    return False
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6))
+def test_routes_conflict_is_the_plain_rule(seed):
+    rng = np.random.default_rng(seed)
+    view = _mixed_view()
+    found = set()
+    for _ in range(30):
+        i, j = (int(v) for v in rng.choice(len(view.droplets), 2, replace=False))
+        ri = _walk(view, i, rng, int(rng.integers(1, 25)))
+        rj = _walk(view, j, rng, int(rng.integers(1, 25)))
+        if rng.random() < 0.3:  # both end round their sinks: the waste pair's exemption
+            ri, rj = ri + [view.droplets[i].sink], rj + [view.droplets[j].sink]
+        want = _plain_conflict(view, i, ri, j, rj)
+        assert routes_conflict(view, i, ri, j, rj) == want
+        found.add((view.exempt_kind(i, j), want))
+    assert any(w for _, w in found) and not all(w for _, w in found)
