@@ -515,6 +515,9 @@ class Reservations:
     def park_column(self, d: int, cell: Cell) -> np.ndarray:
         """``park[t]``: droplet ``d`` may be at ``cell`` from cycle ``t`` on for good
         (one column of :meth:`park_masks`, far cheaper)."""
+        if not self.view.may_be_exempt(d):
+            self._unreserved(d)
+            return _clear_from(self.zone, cell[0], cell[1])
         col = self.allowed_column(d, cell)
         return np.logical_and.accumulate(col[::-1])[::-1]
 
@@ -632,6 +635,18 @@ def _zone_add(zone, pos, park, sign):  # pragma: no cover - compiled (the tests 
             for x in range(max(sx - 1, 0), min(sx + 2, w)):
                 for y in range(max(sy - 1, 0), min(sy + 2, h)):
                     zone[t, x, y] += sign
+
+
+@njit(cache=True, nogil=True)
+def _clear_from(zone, x, y):  # pragma: no cover - compiled (the tests run it)
+    """``out[t]``: is ``zone[s, x, y]`` 0 at every cycle ``s >= t``?"""
+    n = zone.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    ok = True
+    for t in range(n - 1, -1, -1):
+        ok = ok and zone[t, x, y] == 0
+        out[t] = ok
+    return out
 
 
 @njit(cache=True, nogil=True)

@@ -39,6 +39,7 @@ read back, fitted to the calls' time (about a microsecond a unit on the project 
 from __future__ import annotations
 
 import threading
+import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -103,7 +104,7 @@ def earliest_route(
             return [start] if col[min(t0, last)] else None
         sx, sy = goal.cell
         x0, y0 = start
-        through = _through(view, goal.cell)
+        through = _through(view, goal.cell)[0]
         mode, closed = _closed(view, res, d)
         args = (closed, mode, through, t0, deadline, x0, y0, sx, sy, np.ascontiguousarray(col))
         cycles = deadline - t0 + 1
@@ -138,12 +139,28 @@ def _check(
     return res.mask_cost(d) // _MASK_CELLS
 
 
-def _through(view: TimeExpandedView, sink: Cell) -> np.ndarray:
-    """The cells a droplet may pass: off the blockages, and never over its own sink (the sink
-    is only ever a route's last cell)."""
-    through = ~view.blocked
-    through[sink] = False
-    return through
+def _through(view: TimeExpandedView, sink: Cell) -> tuple[np.ndarray, np.ndarray]:
+    """The cells a droplet bound for ``sink`` may pass (off the blockages, and never over its
+    own sink: the sink is only ever a route's last cell), and their complement padded by a
+    closed border, flat; kept per view and sink (read-only), as the sweeps ask for them on
+    every call."""
+    kept = _THROUGH.get(view)
+    if kept is None:
+        kept = _THROUGH[view] = {}
+    hit = kept.get(sink)
+    if hit is None:
+        through = ~view.blocked
+        through[sink] = False
+        off = np.ones((view.width + 2, view.height + 2), dtype=np.bool_)
+        off[1:-1, 1:-1] = ~through
+        hit = kept[sink] = (through, off.reshape(-1))
+        for a in hit:
+            a.flags.writeable = False
+    return hit
+
+
+_THROUGH: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Per view: :func:`_through`'s arrays by sink."""
 
 
 def _closed(view: TimeExpandedView, res: Reservations, d: int) -> tuple[int, np.ndarray]:
@@ -208,11 +225,10 @@ def cheapest_route(
         zs = soft_zone[np.minimum(np.arange(deadline + 1), zlast), sx, sy].astype(np.int64)
         forever = int(soft_zone[zlast, sx, sy]) * penalty * 100
         park = np.cumsum(zs[::-1])[::-1] * penalty + forever
-        off = np.ones((w + 2, h + 2), dtype=np.bool_)  # the border and what ``through`` bars
-        off[1:-1, 1:-1] = ~_through(view, goal.cell)
+        off = _through(view, goal.cell)[1]  # the border and what ``through`` bars
         mode, closed = _closed(view, res, d)
         soft = np.ascontiguousarray(soft_zone)
-        args = (soft, penalty, off.reshape(-1), closed, mode, t0, deadline, start[0],
+        args = (soft, penalty, off, closed, mode, t0, deadline, start[0],
                 start[1], sx, sy, np.ascontiguousarray(col), zs, park)
         cycles, cells = deadline - t0 + 1, (w + 2) * (h + 2)
         layers = _buffer(cycles, cells)

@@ -2,10 +2,10 @@
 
 The numpy BFS against a plain breadth-first search over Python lists (the implementation it
 replaced); the used-cell counts and the zone counts kept by reserve/release (compiled)
-against the cells and zones recomputed from the routes; and the windowed mask readers
-(``allowed_at``, ``allowed_into``, ``closed_into``) against slices of ``allowed_masks``,
-net-mates and waste partners included; the compiled pairwise check ``routes_conflict``
-against the rule read cycle pair by cycle pair.
+against the cells and zones recomputed from the routes; the windowed mask readers
+(``allowed_at``, ``allowed_into``, ``closed_into``, ``park_column``) against slices of
+``allowed_masks``, net-mates and waste partners included; and the compiled pairwise check
+``routes_conflict`` against the rule read cycle pair by cycle pair.
 """
 
 from __future__ import annotations
@@ -141,6 +141,9 @@ def test_used_cells_and_window_masks(seed):
             out = np.zeros((b - a, view.width, view.height), dtype=bool)
             res.allowed_into(q, a, b, out)
             assert np.array_equal(out, masks[a:b])
+            x, y = int(rng.integers(view.width)), int(rng.integers(view.height))
+            want = np.logical_and.accumulate(masks[::-1, x, y])[::-1]  # free from t on
+            assert np.array_equal(res.park_column(q, (x, y)), want)
             t = int(rng.integers(0, n + 3))
             closed = np.zeros((view.width, view.height), dtype=bool)
             res.closed_into(q, t, closed)
