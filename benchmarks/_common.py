@@ -36,7 +36,7 @@ def machine() -> str:
     )
 
 
-SPEED_PROBE = ("suite1/test_24_24_1", "astar", 1.0)
+SPEED_PROBE = ("suite1/test_24_24_1", "astar", 2.0)
 """The speed probe: this bundled file, router and budget (never at its bound, so the run
 spends the whole budget)."""
 
