@@ -36,9 +36,10 @@ def machine() -> str:
     )
 
 
-SPEED_PROBE = ("suite1/test_24_24_1", "astar", 2.0)
-"""The speed probe: this bundled file, router and budget (never at its bound, so the run
-spends the whole budget)."""
+SPEED_PROBE = ("suite1/test_24_24_1", "iaca", 2.0)
+"""The speed probe: this bundled file, the default solver and a budget it always spends
+whole (the file never reaches its bound). Both kinds of code run in it: the colony and the
+bookkeeping in Python, whose speed on the reference VM moves most, and the compiled sweeps."""
 
 
 def speed_probe() -> float:

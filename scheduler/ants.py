@@ -73,6 +73,7 @@ import inspect
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from aco.heuristics import TURN_MODES, direction_term, path_score, turning_term
 from dmfb.model import Cell
@@ -510,6 +511,64 @@ class AntRouter:
         return tau
 
 
+_NO_BLOCK = np.zeros((0, 0), dtype=np.bool_)
+_NO_INSIDE = np.zeros(0, dtype=np.bool_)
+_NO_TAU = np.ones((1, 1, 5))
+
+
+@njit(cache=True, nogil=True)
+def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, rand, greedy):
+    """:meth:`_Colony.walk` with the static heuristic's weights ``W[heading, cell, move]``,
+    compiled: ``(hist_pos, hist_k)`` of every ant. Each ant draws its move by roulette over
+    ``W x open x tau^alpha`` (the greedy ant 0 takes the best); one with no open move dies,
+    parked on padding cell 0. ``tau`` is ``(cycles, cells, 5)`` (one cycle: per edge)."""
+    steps, m = rand.shape
+    pos = np.full(m, start, dtype=np.int64)
+    heading = np.zeros(m, dtype=np.int64)
+    hist_pos = np.empty((steps + 1, m), dtype=np.int64)
+    hist_k = np.empty((steps, m), dtype=np.int64)
+    hist_pos[0] = pos
+    weight = np.empty(5)
+    blocks = block_open.shape[0] > 0
+    last_tau = tau.shape[0] - 1
+    for s in range(steps):
+        st = min(s, last_tau)
+        for a in range(m):
+            p, hd = pos[a], heading[a]
+            total = 0.0
+            cum = np.empty(5)
+            for j in range(5):
+                c = p + off[j]
+                ok = open_[s + 1, c]
+                if blocks and not ok:
+                    ok = block_open[s + 1, c] and inside[p]
+                w = W[hd, p, j] * (1.0 if ok else 0.0)
+                if has_tau:
+                    w = w * tau[st, p, j] if alpha == 1.0 else w * tau[st, p, j] ** alpha
+                weight[j] = w
+                total = w if j == 0 else total + w
+                cum[j] = total
+            thr = rand[s, a] * total
+            k = 0
+            for j in range(5):
+                if cum[j] <= thr:
+                    k += 1
+            if greedy and a == 0 and total > 0:
+                k = int(np.argmax(weight))
+            if total > 0:
+                if k < 5:
+                    pos[a] = p + off[k]
+                if 1 <= k <= 4:
+                    heading[a] = k
+            else:
+                pos[a] = 0
+                if 1 <= k <= 4:
+                    heading[a] = k
+            hist_pos[s + 1, a] = pos[a]
+            hist_k[s, a] = k
+    return hist_pos, hist_k
+
+
 def _new_cells(paths: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Per ant (column): distinct cells of its path that no reserved route or pin uses."""
     srt = np.sort(paths, axis=0)
@@ -824,13 +883,32 @@ class _Colony:
         r = self.r
         m = r.n_ants
         t0 = self.t0
+        open_, block_open = self.masks(bound)
+        W = self.W
+        if W is not None:
+            # The static heuristic's walk, compiled: the same arithmetic in the same order, so
+            # the same routes as the numpy steps below (which the time-dependent one takes).
+            rand = rng.random((bound - t0, m))
+            r.stats.colony_steps += bound - t0
+            if block_open is None:
+                block_open, inside = _NO_BLOCK, _NO_INSIDE
+            else:
+                inside = self.inside
+            if tau is None:
+                tr3, has_tau = _NO_TAU, False
+            else:
+                tr3, has_tau = (tau[None] if tau.ndim == 2 else tau), True
+            hist_pos, hist_k = _lockstep(open_, block_open, inside, W, tr3, has_tau, r.alpha,
+                                         self.start, self.off, rand, greedy)
+            ants = np.nonzero(hist_pos[-1] == self.target[bound - t0])[0]
+            if ants.size == 0:
+                return None
+            return ants, hist_pos[:, ants], hist_k[:, ants]
         pos = np.full(m, self.start, dtype=np.int64)
         heading = np.zeros(m, dtype=np.int64)
-        open_, block_open = self.masks(bound)
         off6 = np.append(self.off, 0)  # k = 5: a dead ant's "move"
         newhead = np.tile(np.arange(5)[:, None], (1, 6))  # heading after move k
         newhead[:, 1:5] = np.arange(1, 5)
-        W = self.W
         cell_tau = tau is not None and tau.ndim == 2
         rand = rng.random((bound - t0, m))
         hist_pos = [pos]
@@ -842,12 +920,9 @@ class _Colony:
             ok = open_[s + 1][cand]
             if block_open is not None:
                 ok |= block_open[s + 1][cand] & self.inside[pos][:, None]
-            if W is not None:
-                weight = W[heading, pos]
-            else:
-                hj = self.H[s + 1][cand]
-                hi = self.H[s][pos][:, None]
-                weight = self._eta_beta(hi, hj, heading) ** r.beta * self.col_factor
+            hj = self.H[s + 1][cand]
+            hi = self.H[s][pos][:, None]
+            weight = self._eta_beta(hi, hj, heading) ** r.beta * self.col_factor
             weight = weight * ok
             if tau is not None:
                 tr = tau[pos] if cell_tau else tau[min(s, tau.shape[0] - 1), pos]
