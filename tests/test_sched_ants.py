@@ -373,3 +373,85 @@ def test_cropped_tables_give_the_whole_chips_routes(monkeypatch):
             routes.append(got)
         assert routes[0] == routes[1]
     assert sum(cropped) >= len(cropped) // 2  # most calls ran on a box
+
+
+def _numpy_walk(col, bound, tau, rng, greedy):
+    """The lock-step walk with the static heuristic's weights, step by step in numpy (the
+    implementation the compiled one replaced): the reference it must match ant for ant."""
+    r, m, t0 = col.r, col.r.n_ants, col.t0
+    pos = np.full(m, col.start, dtype=np.int64)
+    heading = np.zeros(m, dtype=np.int64)
+    open_, block_open = col.masks(bound)
+    off6 = np.append(col.off, 0)
+    newhead = np.tile(np.arange(5)[:, None], (1, 6))
+    newhead[:, 1:5] = np.arange(1, 5)
+    rand = rng.random((bound - t0, m))
+    hist_pos, hist_k = [pos], []
+    for s in range(bound - t0):
+        cand = pos[:, None] + col.off
+        ok = open_[s + 1][cand]
+        if block_open is not None:
+            ok |= block_open[s + 1][cand] & col.inside[pos][:, None]
+        weight = col.W[heading, pos] * ok
+        if tau is not None:
+            tr = tau[pos] if tau.ndim == 2 else tau[min(s, tau.shape[0] - 1), pos]
+            weight *= tr if r.alpha == 1.0 else tr**r.alpha
+        cum = np.cumsum(weight, axis=1)
+        total = cum[:, -1]
+        k = (cum <= (rand[s] * total)[:, None]).sum(axis=1)
+        if greedy and total[0] > 0:
+            k[0] = int(np.argmax(weight[0]))
+        pos = np.where(total > 0, pos + off6[k], 0)
+        heading = newhead[heading, k]
+        hist_pos.append(pos)
+        hist_k.append(k)
+    ants = np.nonzero(pos == col.target[bound - t0])[0]
+    if ants.size == 0:
+        return None
+    return ants, np.stack(hist_pos)[:, ants], np.stack(hist_k)[:, ants]
+
+
+@pytest.mark.parametrize("params", [{}, {"pheromone": "edge-time"}, {"alpha": 1.5, "n_ants": 5}])
+def test_compiled_walk_is_the_numpy_walk(monkeypatch, params):
+    """Every colony walk of a scheduler run (modules to leave, both pheromone tables, alpha
+    other than 1) returns what the numpy steps return from the same random state."""
+    import copy
+
+    import scheduler.ants as ants_mod
+
+    real = ants_mod._Colony.walk
+    walks = []
+
+    def same(col, bound, tau, rng, greedy):
+        twin = copy.deepcopy(rng)
+        got = real(col, bound, tau, rng, greedy)
+        want = _numpy_walk(col, bound, None if tau is None else tau.copy(), twin, greedy)
+        assert (got is None) == (want is None)
+        if got is not None:
+            for a, b in zip(got, want, strict=True):
+                assert np.array_equal(a, b)
+        assert twin.random() == copy.deepcopy(rng).random()  # the same draws used
+        return got
+
+    def both(col, bound, tau, rng, greedy):
+        if col.W is None:
+            return real(col, bound, tau, rng, greedy)
+        # A walk that reaches the window's end ends the colony's call, so its pheromone
+        # tables are seldom used: each walk is also tried on random ones of both shapes.
+        for shape in ((col.n_cells, 5), (bound - col.t0 + 1, col.n_cells, 5)):
+            pher = np.random.default_rng(len(walks)).uniform(0.1, 2.0, shape)
+            same(col, bound, pher, np.random.default_rng(len(walks)), greedy)
+        got = same(col, bound, tau, rng, greedy)
+        walks.append(got is not None)
+        return got
+
+    monkeypatch.setattr(ants_mod._Colony, "walk", both)
+    blocks = (Rect(0, 0, 2, 2), Rect(5, 3, 6, 4), Rect(9, 8, 10, 9))
+    nets = (Net("out", ((1, 1),), (11, 4)), Net("a", ((0, 6),), (8, 0)),
+            Net("b", ((11, 11),), (3, 9)), Net("c", ((6, 11),), (6, 0)))
+    sub = Subproblem(1, blocks, nets)
+    p = Problem("walks", 12, 12, (sub,), 40)
+    out = PrioritizedScheduler(AntRouter(seed=3, greedy_stop=False, **params),
+                               time_limit=1).solve(p, sub, 40)
+    assert out.routed and validate(p, Solution("walks", [out])) == []
+    assert len(walks) > 5 and any(walks)
