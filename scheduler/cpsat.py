@@ -70,8 +70,9 @@ STATUS_NAMES = {
 BUILD_COST = 5e-6
 """Deterministic seconds charged per modelled state (an occupancy variable) for building a
 model, so that ``time_limit`` also bounds the building without reading a clock. A rough
-figure: the builder measured 65-100 microseconds of wall time per state under a load average
-of 6-10 on the 2-core reference VM (not measured quiet), so the charge is below the wall time."""
+figure, below the cost: the builder takes 40-54 microseconds of CPU a state on the 2-core
+reference VM (the whole-chip exact stage of the 12 x 12 and 16 x 16 Suite I chips); charging
+that lost optima there (README, *5 s per case*)."""
 
 SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
 """CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
