@@ -871,21 +871,23 @@ class _Colony:
             return None
         return np.zeros(1, dtype=np.int64), np.array(path)[:, None], np.array(ks)[:, None]
 
-    def walk(self, bound, tau, rng, greedy):
+    def walk(self, bound, tau, rng, greedy, numpy_steps=False):
         """One iteration: the ants walk in lock-step to the window's end ``bound``.
 
         The window ends at the earliest arrival and the ants walk on co-reachable states, so
         every ant arrives exactly there. Returns None if no ant arrived, else ``(ants, paths,
         moves)``: the indices of the ants that arrived, their flat cells ``paths[step, i]``
         and moves ``moves[step, i]``. An ant with no open move (none, on co-reachable states)
-        would be dead: parked on padding cell 0, whose moves are all closed.
+        would be dead: parked on padding cell 0, whose moves are all closed. With the static
+        heuristic the walk runs compiled (:func:`_lockstep`), unless ``numpy_steps`` (the
+        reference it is tested against).
         """
         r = self.r
         m = r.n_ants
         t0 = self.t0
         open_, block_open = self.masks(bound)
         W = self.W
-        if W is not None:
+        if W is not None and not numpy_steps:
             # The static heuristic's walk, compiled: the same arithmetic in the same order, so
             # the same routes as the numpy steps below (which the time-dependent one takes).
             rand = rng.random((bound - t0, m))
@@ -920,9 +922,12 @@ class _Colony:
             ok = open_[s + 1][cand]
             if block_open is not None:
                 ok |= block_open[s + 1][cand] & self.inside[pos][:, None]
-            hj = self.H[s + 1][cand]
-            hi = self.H[s][pos][:, None]
-            weight = self._eta_beta(hi, hj, heading) ** r.beta * self.col_factor
+            if W is not None:
+                weight = W[heading, pos]
+            else:
+                hj = self.H[s + 1][cand]
+                hi = self.H[s][pos][:, None]
+                weight = self._eta_beta(hi, hj, heading) ** r.beta * self.col_factor
             weight = weight * ok
             if tau is not None:
                 tr = tau[pos] if cell_tau else tau[min(s, tau.shape[0] - 1), pos]

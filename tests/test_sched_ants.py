@@ -375,46 +375,11 @@ def test_cropped_tables_give_the_whole_chips_routes(monkeypatch):
     assert sum(cropped) >= len(cropped) // 2  # most calls ran on a box
 
 
-def _numpy_walk(col, bound, tau, rng, greedy):
-    """The lock-step walk with the static heuristic's weights, step by step in numpy (the
-    implementation the compiled one replaced): the reference it must match ant for ant."""
-    r, m, t0 = col.r, col.r.n_ants, col.t0
-    pos = np.full(m, col.start, dtype=np.int64)
-    heading = np.zeros(m, dtype=np.int64)
-    open_, block_open = col.masks(bound)
-    off6 = np.append(col.off, 0)
-    newhead = np.tile(np.arange(5)[:, None], (1, 6))
-    newhead[:, 1:5] = np.arange(1, 5)
-    rand = rng.random((bound - t0, m))
-    hist_pos, hist_k = [pos], []
-    for s in range(bound - t0):
-        cand = pos[:, None] + col.off
-        ok = open_[s + 1][cand]
-        if block_open is not None:
-            ok |= block_open[s + 1][cand] & col.inside[pos][:, None]
-        weight = col.W[heading, pos] * ok
-        if tau is not None:
-            tr = tau[pos] if tau.ndim == 2 else tau[min(s, tau.shape[0] - 1), pos]
-            weight *= tr if r.alpha == 1.0 else tr**r.alpha
-        cum = np.cumsum(weight, axis=1)
-        total = cum[:, -1]
-        k = (cum <= (rand[s] * total)[:, None]).sum(axis=1)
-        if greedy and total[0] > 0:
-            k[0] = int(np.argmax(weight[0]))
-        pos = np.where(total > 0, pos + off6[k], 0)
-        heading = newhead[heading, k]
-        hist_pos.append(pos)
-        hist_k.append(k)
-    ants = np.nonzero(pos == col.target[bound - t0])[0]
-    if ants.size == 0:
-        return None
-    return ants, np.stack(hist_pos)[:, ants], np.stack(hist_k)[:, ants]
-
-
 @pytest.mark.parametrize("params", [{}, {"pheromone": "edge-time"}, {"alpha": 1.5, "n_ants": 5}])
 def test_compiled_walk_is_the_numpy_walk(monkeypatch, params):
     """Every colony walk of a scheduler run (modules to leave, both pheromone tables, alpha
-    other than 1) returns what the numpy steps return from the same random state."""
+    other than 1) returns what the numpy steps (the implementation the compiled walk
+    replaced, kept for the time-dependent heuristic) return from the same random state."""
     import copy
 
     import scheduler.ants as ants_mod
@@ -425,7 +390,7 @@ def test_compiled_walk_is_the_numpy_walk(monkeypatch, params):
     def same(col, bound, tau, rng, greedy):
         twin = copy.deepcopy(rng)
         got = real(col, bound, tau, rng, greedy)
-        want = _numpy_walk(col, bound, None if tau is None else tau.copy(), twin, greedy)
+        want = real(col, bound, None if tau is None else tau.copy(), twin, greedy, True)
         assert (got is None) == (want is None)
         if got is not None:
             for a, b in zip(got, want, strict=True):
