@@ -517,6 +517,23 @@ _NO_TAU = np.ones((1, 1, 5))
 
 
 @njit(cache=True, nogil=True)
+def _power(x, alpha):  # pragma: no cover - compiled (the tests run it)
+    """``x ** alpha`` as numpy's ``power`` computes it: its exponents 1, 2, 0.5, -1 and 0 by
+    their own operations (``pow`` differs from them in the last bit), others by ``pow``."""
+    if alpha == 1.0:
+        return x
+    if alpha == 2.0:
+        return x * x
+    if alpha == 0.5:
+        return np.sqrt(x)
+    if alpha == -1.0:
+        return 1.0 / x
+    if alpha == 0.0:
+        return 1.0
+    return x**alpha
+
+
+@njit(cache=True, nogil=True)
 def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, rand, greedy):
     """:meth:`_Colony.walk` with the static heuristic's weights ``W[heading, cell, move]``,
     compiled: ``(hist_pos, hist_k)`` of every ant. Each ant draws its move by roulette over
@@ -544,7 +561,7 @@ def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, ran
                     ok = block_open[s + 1, c] and inside[p]
                 w = W[hd, p, j] * (1.0 if ok else 0.0)
                 if has_tau:
-                    w = w * tau[st, p, j] if alpha == 1.0 else w * tau[st, p, j] ** alpha
+                    w = w * _power(tau[st, p, j], alpha)
                 weight[j] = w
                 total = w if j == 0 else total + w
                 cum[j] = total

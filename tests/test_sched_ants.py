@@ -405,7 +405,8 @@ def test_compiled_walk_is_the_numpy_walk(monkeypatch, params):
         # tables are seldom used: each walk is also tried on random ones of both shapes.
         for shape in ((col.n_cells, 5), (bound - col.t0 + 1, col.n_cells, 5)):
             pher = np.random.default_rng(len(walks)).uniform(0.1, 2.0, shape)
-            same(col, bound, pher, np.random.default_rng(len(walks)), greedy)
+            for g in (greedy, not greedy):  # later iterations walk without the greedy ant
+                same(col, bound, pher, np.random.default_rng(len(walks)), g)
         got = same(col, bound, tau, rng, greedy)
         walks.append(got is not None)
         return got
@@ -420,3 +421,71 @@ def test_compiled_walk_is_the_numpy_walk(monkeypatch, params):
                                time_limit=1).solve(p, sub, 40)
     assert out.routed and validate(p, Solution("walks", [out])) == []
     assert len(walks) > 5 and any(walks)
+
+
+@pytest.mark.parametrize("alpha", [1.0, 2.0, 0.5, -1.0, 0.0, 1.5, 3.7])
+def test_compiled_power_is_numpys(alpha):
+    """The compiled walk's ``tau ** alpha`` is numpy's to the last bit, whose exponents 2, 0.5
+    and -1 are a square, a square root and a reciprocal (``pow`` differs in the last bit)."""
+    from scheduler.ants import _power
+
+    x = np.random.default_rng(5).uniform(0.05, 3.0, 4000)
+    assert np.array_equal(np.array([_power(v, alpha) for v in x]), x**alpha)
+
+
+class _Tables:
+    """The tables :meth:`scheduler.ants._Colony.walk` reads, drawn at random on a padded
+    6 x 6 grid: open and start-block states, weights, the start and the targets."""
+
+    def __init__(self, rng, steps, n_ants, alpha, blocks):
+        from types import SimpleNamespace
+
+        from scheduler.ants import AntStats
+
+        self.h2, n = 8, 64
+        inner = np.zeros((8, 8), dtype=bool)
+        inner[1:-1, 1:-1] = True
+        inner = inner.reshape(-1)
+        self._open = (rng.random((steps + 1, n)) < 0.7) & inner
+        self._block = (rng.random((steps + 1, n)) < 0.5) & inner if blocks else None
+        self.inside = (rng.random(n) < 0.4) & inner if blocks else None
+        self.r = SimpleNamespace(n_ants=n_ants, alpha=alpha, stats=AntStats())
+        self.t0, self.off = 0, np.array([0, 8, -8, 1, -1], dtype=np.int64)
+        self.start = int(rng.choice(np.flatnonzero(inner)))
+        self.target = rng.choice(np.flatnonzero(inner), steps + 1)
+        self.W = np.round(rng.uniform(0.0, 2.0, (5, n, 5)), 1)  # rounded: ties for the greedy ant
+
+    def masks(self, bound):
+        return self._open, self._block
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6))
+def test_compiled_walk_on_random_tables(seed):
+    """Random open states (many dead ends, so ants die on padding cell 0), start blocks,
+    weights with ties, pheromone of both shapes or none: the compiled walk is the numpy one."""
+    import copy
+
+    from scheduler.ants import _Colony
+
+    rng = np.random.default_rng(seed)
+    steps = int(rng.integers(1, 12))
+    tab = _Tables(rng, steps, int(rng.integers(1, 9)), float(rng.choice([1.0, 2.0, 0.5, 1.5])),
+                  bool(rng.random() < 0.6))
+    tau = [None, rng.uniform(0.1, 2.0, (64, 5)),
+           rng.uniform(0.1, 2.0, (int(rng.integers(1, steps + 2)), 64, 5))][int(rng.integers(3))]
+    greedy = bool(rng.random() < 0.5)
+    # The goal at the window's end: a cell where some ant of this very walk ends (the dead
+    # ants' padding cell 0 too), so that arrived ants' paths are compared, not only "none".
+    for cell in rng.permutation(64):
+        tab.target[steps] = cell
+        if _Colony.walk(tab, steps, tau, np.random.default_rng(seed + 1), greedy, True):
+            break
+    walk_rng = np.random.default_rng(seed + 1)
+    twin = copy.deepcopy(walk_rng)
+    got = _Colony.walk(tab, steps, tau, walk_rng, greedy)
+    want = _Colony.walk(tab, steps, tau, twin, greedy, True)
+    assert (got is None) == (want is None)
+    if got is not None:
+        for a, b in zip(got, want, strict=True):
+            assert np.array_equal(a, b)

@@ -185,3 +185,24 @@ def test_routes_conflict_is_the_plain_rule(seed):
         assert routes_conflict(view, i, ri, j, rj) == want
         found.add((view.exempt_kind(i, j), want))
     assert any(w for _, w in found) and not all(w for _, w in found)
+
+
+def test_passable_cells_are_kept_per_view_and_sink():
+    """The sweeps' passable cells (off blockages, never over the droplet's own sink) and their
+    complement padded by a closed border: computed afresh they are the same, kept they are
+    read-only, and another view of the same chip gets its own."""
+    from scheduler.wavefront import _through
+
+    view = _mixed_view()
+    for drop in view.droplets:
+        through, off = _through(view, drop.sink)
+        want = ~view.blocked
+        want[drop.sink] = False
+        assert np.array_equal(through, want)
+        pad = np.ones((view.width + 2, view.height + 2), dtype=bool)
+        pad[1:-1, 1:-1] = ~want
+        assert np.array_equal(off, pad.reshape(-1))
+        assert _through(view, drop.sink)[0] is through  # kept
+        assert not through.flags.writeable and not off.flags.writeable
+    other = _mixed_view()
+    assert _through(other, view.droplets[0].sink)[0] is not _through(view, view.droplets[0].sink)[0]
