@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import platform
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -51,8 +52,6 @@ def speed_probe() -> float:
     >>> 0.2 < speed_probe() < 20
     True
     """
-    import time
-
     from dmfb.io import load_problem
     from scheduler import route
 

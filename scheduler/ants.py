@@ -546,6 +546,7 @@ def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, ran
     hist_k = np.empty((steps, m), dtype=np.int64)
     hist_pos[0] = pos
     weight = np.empty(5)
+    cum = np.empty(5)
     blocks = block_open.shape[0] > 0
     last_tau = tau.shape[0] - 1
     for s in range(steps):
@@ -553,7 +554,6 @@ def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, ran
         for a in range(m):
             p, hd = pos[a], heading[a]
             total = 0.0
-            cum = np.empty(5)
             for j in range(5):
                 c = p + off[j]
                 ok = open_[s + 1, c]
@@ -572,15 +572,12 @@ def _lockstep(open_, block_open, inside, W, tau, has_tau, alpha, start, off, ran
                     k += 1
             if greedy and a == 0 and total > 0:
                 k = int(np.argmax(weight))
-            if total > 0:
-                if k < 5:
-                    pos[a] = p + off[k]
-                if 1 <= k <= 4:
-                    heading[a] = k
-            else:
-                pos[a] = 0
-                if 1 <= k <= 4:
-                    heading[a] = k
+            if total <= 0:
+                pos[a] = 0  # no open move: dead, on padding cell 0
+            elif k < 5:
+                pos[a] = p + off[k]
+            if 1 <= k <= 4:
+                heading[a] = k
             hist_pos[s + 1, a] = pos[a]
             hist_k[s, a] = k
     return hist_pos, hist_k

@@ -335,9 +335,7 @@ class Reservations:
             return
         # Re-apply rather than repeat the last slice: un-parked holds must not be extended.
         self.zone = np.zeros((cycles, self.view.width, self.view.height), dtype=np.int16)
-        self._version += 1
-        self._masks.clear()
-        self._parks.clear()
+        self._stale()
         for d, pos in self._cells.items():
             _zone_add(self.zone, pos, self.parked[d], +1)
 
@@ -377,14 +375,17 @@ class Reservations:
             sink = (int(pos[-1, 0]), int(pos[-1, 1]))
         return idx, sink, length
 
+    def _stale(self) -> None:
+        """The zones changed: drop the cached masks (each is cycles x cells bytes, and a big
+        chip would otherwise hold one per droplet ever asked for)."""
+        self._version += 1
+        self._masks.clear()
+        self._parks.clear()
+
     def _apply(self, pos: np.ndarray, sign: int, park: bool) -> None:
         """Add ``sign`` x the zones of the route of cells ``pos`` (and, for a route that moves,
         its used cells)."""
-        self._version += 1
-        # Cached masks are stale now: drop them (each is cycles x cells bytes, and a big chip
-        # would otherwise hold one per droplet ever asked for).
-        self._masks.clear()
-        self._parks.clear()
+        self._stale()
         self._stamp += 1
         _update(self.zone, self.used_counts, pos, park, sign, self._seen, self._stamp)
 
