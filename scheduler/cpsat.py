@@ -6,8 +6,9 @@ still park at its sink by its deadline, around blockages and (for a repair) arou
 droplets' exclusion zones. Flow links consecutive cycles, a droplet that reaches its sink stays
 there, and the fluidic rules become one at-most-one per 2x2 window and cycle pair (two cells
 within one step of each other always share a 2x2 window, and two cells of a window always are
-within one step). The index arithmetic is numpy; Python only hands the finished clauses to
-CP-SAT. ``docs/cpsat.md`` derives the encoding and shows the measured figures.
+within one step). The index arithmetic is numpy, and the clauses are written in CP-SAT's text
+format and parsed in one call (:class:`_Text`), not handed over one API call each.
+``docs/cpsat.md`` derives the encoding and shows the measured figures.
 
 API (``time_limit`` is always a budget in CP-SAT *deterministic seconds*, plus a fixed charge
 per modelled state for building, :data:`BUILD_COST`; so the same seed and parameters give the
@@ -70,9 +71,10 @@ STATUS_NAMES = {
 BUILD_COST = 5e-6
 """Deterministic seconds charged per modelled state (an occupancy variable) for building a
 model, so that ``time_limit`` also bounds the building without reading a clock. A rough
-figure, below the cost: the builder takes 40-54 microseconds of CPU a state on the 2-core
-reference VM (the whole-chip exact stage of the 12 x 12 and 16 x 16 Suite I chips); charging
-that lost optima there (README, *5 s per case*)."""
+figure, below the cost: the builder takes 12-13 microseconds of CPU a state (the models of
+Suite I's 12 x 12 and 16 x 16 chips at their optimum T, built alone on the 2-core reference VM;
+23-30 when each item went through the Python API); charging 40 microseconds lost optima
+there (README, *5 s per case*)."""
 
 SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
 """CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
@@ -199,16 +201,78 @@ def _space(
 # The model.
 
 
+_VAR = "variables{domain:[0,1]}"
+
+
+class _Text:
+    """Model items written in CP-SAT's text format and parsed in one call (:meth:`flush`):
+    the Python API costs about 10 us an item, the parse about 3 us. Literals are the proto's:
+    variable ``k`` is ``k``, its negation ``-k - 1``."""
+
+    def __init__(self, model: cp_model.CpModel):
+        self.model = model
+        self.parts: list[str] = []
+        self.n_vars = len(model.proto.variables)
+
+    def new_vars(self, count: int) -> int:
+        """``count`` new 0-1 variables; the index of the first."""
+        first = self.n_vars
+        self.parts.append(_VAR * count)
+        self.n_vars += count
+        return first
+
+    def new_named(self, name: str) -> int:
+        """A new 0-1 variable named ``name``; its index."""
+        self.parts.append(f'variables{{name:"{name}" domain:[0,1]}}')
+        self.n_vars += 1
+        return self.n_vars - 1
+
+    def add(self, kind: str, lits: Sequence[int], *enforce: int) -> None:
+        """One ``kind`` constraint (``bool_or``, ``bool_and``, ``at_most_one``, ...) over
+        ``lits``, enforced by the literals ``enforce``."""
+        on = "".join(f"enforcement_literal:{e} " for e in enforce)
+        self.parts.append(f"constraints{{{on}{kind}{{literals:[{','.join(map(str, lits))}]}}}}")
+
+    def add_groups(
+        self, kind: str, flat: np.ndarray, starts: Sequence[int], enforce: Sequence[int] = ()
+    ) -> None:
+        """One ``kind`` constraint per group ``flat[starts[j]:starts[j + 1]]``, enforced by
+        ``enforce[j]`` where given (all groups at once: the bulk of a model)."""
+        s = list(map(str, flat.tolist()))
+        b = list(starts)
+        pairs = zip(b[:-1], b[1:], strict=True)
+        if len(enforce):
+            self.parts.extend(
+                f"constraints{{enforcement_literal:{e} {kind}{{literals:[{','.join(s[a:c])}]}}}}"
+                for e, (a, c) in zip(enforce, pairs, strict=True)
+            )
+        else:
+            self.parts.extend(
+                f"constraints{{{kind}{{literals:[{','.join(s[a:c])}]}}}}" for a, c in pairs
+            )
+
+    def flush(self) -> None:
+        """Hand the written items to the model (before any call of the Python API)."""
+        if self.parts:
+            self.model.proto.merge_text_format("".join(self.parts))
+            self.parts = []
+
+
+def _groups(key: np.ndarray) -> np.ndarray:
+    """The starts of the runs of equal values in ``key``, and its length at the end."""
+    if len(key) == 0:
+        return np.zeros(1, dtype=np.int64)
+    return np.append(np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]])), len(key))
+
+
 @dataclass
 class _Model:
     """A CP-SAT model over the states of a :class:`_Space`."""
 
     space: _Space
     model: cp_model.CpModel = field(default_factory=cp_model.CpModel)
-    xv: list = field(default_factory=list)
-    """``xv[k]``: the literal of state k (states in ``np.nonzero(live)`` order)."""
-    xn: list = field(default_factory=list)
-    """``xn[k]``: its negation."""
+    n_x: int = 0
+    """The states' variables are ``0 .. n_x - 1`` (states in ``np.nonzero(live)`` order)."""
     idx: np.ndarray | None = None
     """``idx[i, t, x, y]``: the state's number, or -1."""
     sd: np.ndarray | None = None
@@ -218,11 +282,15 @@ class _Model:
     preds: np.ndarray | None = None
     """``preds[k]``: the states that may precede state k (stall first; -1: none)."""
     q: list = field(default_factory=list)
-    """Window-presence literals and their member states (for the hint)."""
+    """Window-presence variables (indices) and their member states (for the hint)."""
     q_members: list = field(default_factory=list)
     empty: str = ""
     """Why the model is trivially infeasible (some droplet has no path), or ''."""
     stats: dict[str, int] = field(default_factory=dict)
+
+    def var(self, k: int):
+        """The Python API's variable of index ``k``."""
+        return self.model.get_bool_var_from_proto_index(int(k))
 
 
 def _build(
@@ -245,18 +313,19 @@ def _build(
             f"{drop.sink} by cycle {space.horizon}"
         )
         return m
-    model = m.model
     sd, st, sx, sy = np.nonzero(live)
     size = len(sd)
     m.sd, m.st, m.sx, m.sy = sd, st, sx, sy
     idx = np.full(live.shape, -1, dtype=np.int64)
     idx[sd, st, sx, sy] = np.arange(size)
     m.idx = idx
-    m.xv = [model.new_bool_var("") for _ in range(size)]
-    m.xn = [v.negated() for v in m.xv]
-    _flow(m)
-    _merges(m)
-    n_win = _fluidic(m)
+    text = _Text(m.model)
+    m.n_x = size
+    text.new_vars(size)
+    _flow(m, text)
+    _merges(m, text)
+    n_win = _fluidic(m, text)
+    text.flush()
     if objective is not None:
         _arrival_objective(m, objective)
     if cells:
@@ -265,7 +334,7 @@ def _build(
     return m
 
 
-def _flow(m: _Model) -> None:
+def _flow(m: _Model, text: _Text) -> None:
     """Each droplet is at its sink at the last cycle, each occupied state has a legal
     predecessor occupied, and a sink once occupied stays so.
 
@@ -276,7 +345,7 @@ def _flow(m: _Model) -> None:
     turns into binary implications) keeps millions of clauses out of the solver. The two
     droplets of a 3-pin net keep them (their merge is stated on whole layers).
     """
-    sp, model, xv, xn = m.space, m.model, m.xv, m.xn
+    sp = m.space
     n, horizon = len(sp.drops), sp.horizon
     w, h = sp.view.width, sp.view.height
     sd, st, sx, sy, idx = m.sd, m.st, m.sx, m.sy, m.idx
@@ -287,9 +356,8 @@ def _flow(m: _Model) -> None:
         if view.droplets[d].net.is_three_pin:
             for t in range(horizon + 1):
                 a, b = bounds[i * (horizon + 1) + t], bounds[i * (horizon + 1) + t + 1]
-                model.add_exactly_one(xv[a:b])
-        last = idx[i, horizon, sp.sinks[i, 0], sp.sinks[i, 1]]
-        model.add_bool_or([xv[int(last)]])
+                text.add("exactly_one", range(a, b))
+        text.add("bool_or", [int(idx[i, horizon, sp.sinks[i, 0], sp.sinks[i, 1]])])
     later = np.flatnonzero(st > 0)
     ld, lt, lx, ly = sd[later], st[later], sx[later], sy[later]
     kx, ky = sp.sinks[ld, 0], sp.sinks[ld, 1]
@@ -307,21 +375,22 @@ def _flow(m: _Model) -> None:
         preds[:, j] = np.where(bad, -1, p)
     m.preds = np.full((len(sd), len(STEPS)), -1, dtype=np.int64)
     m.preds[later] = preds
-    for k, row in zip(later.tolist(), preds.tolist(), strict=True):
-        model.add_bool_or([xn[k], *(xv[p] for p in row if p >= 0)])
+    # Per occupied later state: not it, or one of its predecessors.
+    lits = np.column_stack([-later - 1, preds])
+    keep = lits != -1  # state 0 (cycle 0) is no later state: -1 here is "no predecessor"
+    keep[:, 0] = True
+    text.add_groups("bool_or", lits[keep], np.concatenate([[0], np.cumsum(keep.sum(axis=1))]))
     # Rule 10, stated directly for propagation (the predecessors above imply it).
     ar = np.arange(n)
     sink_idx = idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]  # (n, horizon + 1)
-    for i in range(n):
-        row = sink_idx[i].tolist()
-        for t in range(horizon):
-            if row[t] >= 0:
-                model.add_implication(xv[row[t]], xv[row[t + 1]])
+    on = sink_idx[:, :-1] >= 0
+    text.add_groups("bool_and", sink_idx[:, 1:][on], np.arange(int(on.sum()) + 1),
+                    sink_idx[:, :-1][on].tolist())
 
 
-def _merges(m: _Model) -> None:
+def _merges(m: _Model, text: _Text) -> None:
     """3-pin nets: the two droplets may share cells; once they meet they move as one."""
-    sp, model, xv, xn = m.space, m.model, m.xv, m.xn
+    sp = m.space
     view = sp.view
     by_net: dict[int, list[int]] = {}
     for i, d in enumerate(sp.drops):
@@ -330,22 +399,22 @@ def _merges(m: _Model) -> None:
         if len(pair) != 2:
             continue
         ia, ib = (m.idx[i] for i in pair)
-        merged = [model.new_bool_var(f"merged{net}_{t}") for t in range(sp.horizon + 1)]
+        merged = [text.new_named(f"merged{net}_{t}") for t in range(sp.horizon + 1)]
         for t in range(sp.horizon):
-            model.add_implication(merged[t], merged[t + 1])
-        model.add(merged[-1] == 1)
+            text.add("bool_and", [merged[t + 1]], merged[t])
+        text.parts.append(f"constraints{{linear{{vars:{merged[-1]} coeffs:1 domain:[1,1]}}}}")
         both = (ia >= 0) & (ib >= 0)
         for t, x, y in zip(*np.nonzero(both), strict=True):
             va, vb = int(ia[t, x, y]), int(ib[t, x, y])
-            model.add_bool_or([xn[va], xn[vb], merged[t]])
-            model.add_implication(xv[va], xv[vb]).only_enforce_if(merged[t])
-            model.add_implication(xv[vb], xv[va]).only_enforce_if(merged[t])
+            text.add("bool_or", [-va - 1, -vb - 1, merged[t]])
+            text.add("bool_and", [vb], va, merged[t])
+            text.add("bool_and", [va], vb, merged[t])
         for arr, other in ((ia, ib), (ib, ia)):
             for t, x, y in zip(*np.nonzero((arr >= 0) & (other < 0)), strict=True):
-                model.add_implication(merged[int(t)], xn[int(arr[t, x, y])])
+                text.add("bool_and", [-int(arr[t, x, y]) - 1], merged[int(t)])
 
 
-def _fluidic(m: _Model) -> int:
+def _fluidic(m: _Model, text: _Text) -> int:
     """Static and dynamic fluidic rules as one at-most-one per 2x2 window and cycle pair.
 
     For window W and cycles (t, t+1), ``q[W, t, n]``: net n has a droplet in W at t or t+1
@@ -355,7 +424,7 @@ def _fluidic(m: _Model) -> int:
     and, within the group, only a presence outside the box excludes the other nets. Returns
     the number of at-most-ones added.
     """
-    sp, model, xn = m.space, m.model, m.xn
+    sp = m.space
     view = sp.view
     w, h, horizon = view.width, view.height, sp.horizon
     nets = np.array([view.droplets[d].net_index for d in sp.drops], dtype=np.int64)
@@ -388,13 +457,12 @@ def _fluidic(m: _Model) -> int:
     key, state = key[order], state[order]
     if len(key) == 0:
         return 0
-    starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
-    ukey = key[starts]
-    bounds = [*starts.tolist(), len(key)]
+    bounds = _groups(key).tolist()
+    ukey = key[bounds[:-1]]
     members = [state[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    q = [model.new_bool_var("") for _ in range(len(ukey))]
-    for lit, mem in zip(q, members, strict=True):
-        model.add_bool_and([xn[s] for s in mem.tolist()]).only_enforce_if(lit.negated())
+    q0 = text.new_vars(len(ukey))
+    q = list(range(q0, q0 + len(ukey)))
+    text.add_groups("bool_and", -state - 1, bounds, [-k - 1 for k in q])
     m.q, m.q_members = q, members
 
     # Waste groups: nets bound for one waste reservoir, with the windows touching its box.
@@ -407,10 +475,12 @@ def _fluidic(m: _Model) -> int:
 
     uw = ukey // n_nets
     unet = (ukey % n_nets).tolist()
-    wstarts = np.flatnonzero(np.concatenate([[True], uw[1:] != uw[:-1]])).tolist()
-    wends = [*wstarts[1:], len(ukey)]
+    wb = _groups(uw).tolist()
+    if not special:
+        text.add_groups("at_most_one", np.asarray(q, dtype=np.int64), wb)
+        return len(wb) - 1
     count = 0
-    for a, b in zip(wstarts, wends, strict=True):
+    for a, b in zip(wb[:-1], wb[1:], strict=True):
         wk = int(uw[a])
         wxy = wk % (nwx * nwy)
         wx, wy = divmod(wxy, nwy)
@@ -422,7 +492,7 @@ def _fluidic(m: _Model) -> int:
             and sum(unet[k] in special[g] for k in range(a, b)) >= 2
         ]
         if not touched:
-            model.add_at_most_one(q[a:b])
+            text.add("at_most_one", q[a:b])
             count += 1
             continue
         entities = []
@@ -434,8 +504,8 @@ def _fluidic(m: _Model) -> int:
             else:
                 grouped[g].append(k)
         for g, ks in grouped.items():
-            ent = model.new_bool_var("")
-            model.add_bool_and([q[k].negated() for k in ks]).only_enforce_if(ent.negated())
+            ent = text.new_vars(1)
+            text.add("bool_and", [-q[k] - 1 for k in ks], -ent - 1)
             entities.append(ent)
             for ka in ks:
                 mem = members[ka]
@@ -445,15 +515,13 @@ def _fluidic(m: _Model) -> int:
                 if len(out) == len(mem):
                     q_out = q[ka]
                 else:
-                    q_out = model.new_bool_var("")
-                    model.add_bool_and([xn[s] for s in out.tolist()]).only_enforce_if(
-                        q_out.negated()
-                    )
+                    q_out = text.new_vars(1)
+                    text.add("bool_and", (-out - 1).tolist(), -q_out - 1)
                 for kb in ks:
                     if unet[kb] != unet[ka]:
-                        model.add_bool_or([q_out.negated(), q[kb].negated()])
+                        text.add("bool_or", [-q_out - 1, -q[kb] - 1])
         if len(entities) >= 2:
-            model.add_at_most_one(entities)
+            text.add("at_most_one", entities)
             count += 1
     return count
 
@@ -461,25 +529,27 @@ def _fluidic(m: _Model) -> int:
 def _arrival_objective(m: _Model, objective: str) -> None:
     """Maximise the cycles spent parked: ``"latest"`` (weighted first, through one 'all
     arrived by t' literal per cycle) then the sum of arrivals, or ``"sum"`` only."""
-    sp, model, xv = m.space, m.model, m.xv
+    sp, model = m.space, m.model
     n, horizon = len(sp.drops), sp.horizon
     ar = np.arange(n)
     sink_idx = m.idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]  # (n, horizon + 1)
-    sink_lits = [xv[k] for k in sink_idx[sink_idx >= 0].tolist()]
-    terms, coeffs = list(sink_lits), [1] * len(sink_lits)
+    terms = sink_idx[sink_idx >= 0].tolist()
+    coeffs = [1] * len(terms)
     if objective == "latest":
+        text = _Text(model)
         big = n * (horizon + 1) + 1
         prev = None
         for t in np.flatnonzero((sink_idx >= 0).all(axis=0)).tolist():
-            a = model.new_bool_var(f"arrived{t}")
+            a = text.new_named(f"arrived{t}")
             for k in sink_idx[:, t].tolist():
-                model.add_implication(a, xv[k])
+                text.add("bool_and", [k], a)
             if prev is not None:
-                model.add_implication(prev, a)
+                text.add("bool_and", [a], prev)
             prev = a
             terms.append(a)
             coeffs.append(big)
-    model.maximize(cp_model.LinearExpr.weighted_sum(terms, coeffs))
+        text.flush()
+    model.maximize(cp_model.LinearExpr.weighted_sum([m.var(k) for k in terms], coeffs))
 
 
 def _add_cells_objective(m: _Model, dists: list | None) -> None:
@@ -503,7 +573,7 @@ def _add_cells_objective(m: _Model, dists: list | None) -> None:
                 continue
             ks = m.idx[i, :, c[0], c[1]]
             vis = visit[c] = model.new_bool_var("")
-            model.add_bool_and([m.xn[k] for k in ks[ks >= 0].tolist()]).only_enforce_if(
+            model.add_bool_and([m.var(k).negated() for k in ks[ks >= 0].tolist()]).only_enforce_if(
                 vis.negated()
             )
             used_by.setdefault(c, []).append(vis)
@@ -533,8 +603,8 @@ def _hint(m: _Model, routes: dict[int, Sequence[Cell]]) -> int:
     """Hint the routes of the modelled droplets (a dict by view droplet index) that lie in the
     model's states; returns how many were hinted."""
     sp = m.space
-    on = np.zeros(len(m.xv), dtype=bool)
-    hinted = np.zeros(len(m.xv), dtype=bool)
+    on = np.zeros(m.n_x, dtype=bool)
+    hinted = np.zeros(m.n_x, dtype=bool)
     t_all = np.arange(sp.horizon + 1)
     count = 0
     for i, d in enumerate(sp.drops):
@@ -551,19 +621,20 @@ def _hint(m: _Model, routes: dict[int, Sequence[Cell]]) -> int:
         count += 1
     if count == 0:
         return 0
-    for k in np.flatnonzero(hinted).tolist():
-        m.model.add_hint(m.xv[k], bool(on[k]))
+    ks = np.flatnonzero(hinted)
+    hint = m.model.proto.solution_hint
+    hint.vars.extend(ks.tolist())
+    hint.values.extend(on[ks].astype(np.int64).tolist())
     if count == len(sp.drops):
-        for lit, mem in zip(m.q, m.q_members, strict=True):
-            m.model.add_hint(lit, bool(on[mem].any()))
+        hint.vars.extend(m.q)
+        hint.values.extend([int(on[mem].any()) for mem in m.q_members])
     return count
 
 
 def _extract(m: _Model, solver: cp_model.CpSolver) -> dict[int, list[Cell]]:
     """The routes (by view droplet index) of the solver's solution, each up to its arrival."""
     sp = m.space
-    first = m.xv[0].index
-    vals = np.asarray(solver.response_proto.solution, dtype=np.int64)[first : first + len(m.xv)]
+    vals = np.asarray(solver.response_proto.solution, dtype=np.int64)[: m.n_x]
     out: dict[int, list[Cell]] = {}
     ar = np.arange(len(sp.drops))
     sink_idx = m.idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]

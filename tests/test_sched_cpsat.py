@@ -464,3 +464,36 @@ def test_relaxation_keeps_the_optimum(seed):
         assert relaxed.latest_arrival == plain.latest_arrival == relaxed.bound
         assert validate_subproblem(problem, sub, relaxed.droplets) == []
         assert "droplets:" in relaxed.reason
+
+
+def test_text_items_are_the_api_items():
+    """The builder's text-format items (:class:`scheduler.cpsat._Text`) are the protos the
+    Python API makes for the same variables and constraints."""
+    from ortools.sat.python import cp_model
+
+    from scheduler.cpsat import _Text
+
+    api = cp_model.CpModel()
+    a, b, c = (api.new_bool_var("") for _ in range(3))
+    named = api.new_bool_var("merged3_0")
+    api.add_bool_or([a, b.negated(), c])
+    api.add_implication(a, c).only_enforce_if(named)
+    api.add_bool_and([a.negated(), b]).only_enforce_if(c.negated())
+    api.add_at_most_one([a, b, named])
+    api.add_exactly_one([c])
+    api.add(named == 1)
+
+    text_model = cp_model.CpModel()
+    text = _Text(text_model)
+    first = text.new_vars(3)
+    m = text.new_named("merged3_0")
+    text.add("bool_or", [first, -(first + 1) - 1, first + 2])
+    text.add("bool_and", [first + 2], first, m)
+    text.add_groups("bool_and", np.array([-first - 1, first + 1]), [0, 2], [-(first + 2) - 1])
+    text.add_groups("at_most_one", np.array([first, first + 1, m]), [0, 3])
+    text.add("exactly_one", [first + 2])
+    text.parts.append(f"constraints{{linear{{vars:{m} coeffs:1 domain:[1,1]}}}}")
+    text.flush()
+    assert (first, m) == (0, 3)
+    assert str(text_model.proto) == str(api.proto)
+    assert str(text_model.proto).count("constraints {") == 6
