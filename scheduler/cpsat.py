@@ -76,10 +76,19 @@ Suite I's 12 x 12 and 16 x 16 chips at their optimum T, built alone on the 2-cor
 23-30 when each item went through the Python API); charging 40 microseconds lost optima
 there (README, *5 s per case*)."""
 
-SOLVER_PARAMETERS: dict[str, object] = {"cp_model_presolve": False, "linearization_level": 0}
+SOLVER_PARAMETERS: dict[str, object] = {
+    "cp_model_presolve": False,
+    "linearization_level": 0,
+    "use_sat_inprocessing": False,
+}
 """CP-SAT parameters of the feasibility solves (per latest arrival T) and of repairs. Measured
 (``benchmarks/cpsat_optimum.py``): the presolve's probing costs seconds on these small, tightly
-pruned models and finds little, and an LP relaxation does not help a pure feasibility model."""
+pruned models and finds little, and an LP relaxation does not help a pure feasibility model.
+Without the SAT inprocessing the whole-chip models of Suite I's ten 12 x 12 / 16 x 16 files
+took 6.5 deterministic s in all to their proven optima against 15.6, and 15.6 CPU s against
+26.4; on fresh ``hard_chip`` 16 x 16 and 12 x 12 chips (seeds 9701-9712, not tuned on) the
+default solver's summed latest arrival came out 317 / 233 against 323 / 235, no chip worse.
+No probing as well (``cp_model_probing_level=0``) was worse on those chips (320)."""
 
 CELLS_PARAMETERS: dict[str, object] = {"cp_model_presolve": True, "linearization_level": 2}
 """CP-SAT parameters of the used-cells minimisation: here the LP (with the level cuts of

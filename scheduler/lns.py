@@ -128,8 +128,8 @@ SMALL_SHARE = 0.15
 """On a small chip (cells x droplets at most ``exact_cells``) the scheduler's post-pass stops
 at this share of the budget (``initial_share`` if less), so that the exact stage gets
 ``exact_share`` of more (IACA seeds 0-7 on Suite I's ten 12/16 files, with SMALL_GIVE_UP:
-at the optimum 69 -> 80 of 80; 0.25 before: 16_16_1's CP-SAT needs 2.9-3.2 deterministic s
-and got 2.7)."""
+at the optimum 69 -> 80 of 80; 0.25 before: 16_16_1's CP-SAT needed 2.9-3.2 deterministic s
+and got 2.7; it needs 1.11 since ``cpsat.SOLVER_PARAMETERS`` turned off the SAT inprocessing)."""
 
 SMALL_GIVE_UP = 0.3
 """On a small chip (cells x droplets at most ``exact_cells``) that the squeeze applies to, the
@@ -139,7 +139,8 @@ feasibility first's squeeze is fast there and the exact stage and the LNS need t
 
 EXACT_MIN = 1.0
 """The least deterministic seconds the whole-chip exact stage must be able to get (``exact_share``
-of what SMALL_SHARE leaves) for it to run: Suite I's ten small files need 0.5-3.2 s, and with
+of what SMALL_SHARE leaves) for it to run: Suite I's ten small files needed 0.5-3.2 s (0.26-1.22
+without the SAT inprocessing, ``cpsat.SOLVER_PARAMETERS``; not re-chosen since), and with
 less it rarely finishes and only takes the budget from the LNS (IACA seed 0, summed T of the
 ten files at 0.5 / 1 s of budget: 327 / 309 with the stage, 259 / 257 without it, the first
 solution given up at SMALL_GIVE_UP in both)."""
