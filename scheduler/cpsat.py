@@ -7,7 +7,8 @@ droplets' exclusion zones. Flow links consecutive cycles, a droplet that reaches
 there, and the fluidic rules become one at-most-one per 2x2 window and cycle pair (two cells
 within one step of each other always share a 2x2 window, and two cells of a window always are
 within one step). The index arithmetic is numpy, and the clauses are written in CP-SAT's text
-format and parsed in one call (:class:`_Text`), not handed over one API call each.
+format and parsed in bulk (:class:`_Text`), not handed over one API call each (the objectives
+go through the API).
 ``docs/cpsat.md`` derives the encoding and shows the measured figures.
 
 API (``time_limit`` is always a budget in CP-SAT *deterministic seconds*, plus a fixed charge
@@ -73,8 +74,9 @@ BUILD_COST = 5e-6
 model, so that ``time_limit`` also bounds the building without reading a clock. A rough
 figure, below the cost: the builder takes 12-13 microseconds of CPU a state (the models of
 Suite I's 12 x 12 and 16 x 16 chips at their optimum T, built alone on the 2-core reference VM;
-23-30 when each item went through the Python API); charging 40 microseconds lost optima
-there (README, *5 s per case*)."""
+23-30 when each item went through the Python API, measured the same way, and 40-54 inside the
+LNS's exact stage, where the VM also ran slower); charging 40 microseconds lost optima there
+(README, *5 s per case*)."""
 
 SOLVER_PARAMETERS: dict[str, object] = {
     "cp_model_presolve": False,
@@ -214,9 +216,10 @@ _VAR = "variables{domain:[0,1]}"
 
 
 class _Text:
-    """Model items written in CP-SAT's text format and parsed in one call (:meth:`flush`):
+    """Model items written in CP-SAT's text format and parsed in one call per :meth:`flush`:
     the Python API costs about 10 us an item, the parse about 3 us. Literals are the proto's:
-    variable ``k`` is ``k``, its negation ``-k - 1``."""
+    variable ``k`` is ``k``, its negation ``-k - 1``. Create it after the model's last API
+    variable, and flush before the API adds another (it numbers the variables itself)."""
 
     def __init__(self, model: cp_model.CpModel):
         self.model = model
@@ -260,8 +263,12 @@ class _Text:
                 f"constraints{{{kind}{{literals:[{','.join(s[a:c])}]}}}}" for a, c in pairs
             )
 
+    def add_true(self, var: int) -> None:
+        """Fix ``var`` to 1 (the API's ``model.add(var == 1)``)."""
+        self.parts.append(f"constraints{{linear{{vars:{var} coeffs:1 domain:[1,1]}}}}")
+
     def flush(self) -> None:
-        """Hand the written items to the model (before any call of the Python API)."""
+        """Hand the written items to the model."""
         if self.parts:
             self.model.proto.merge_text_format("".join(self.parts))
             self.parts = []
@@ -297,7 +304,7 @@ class _Model:
     """Why the model is trivially infeasible (some droplet has no path), or ''."""
     stats: dict[str, int] = field(default_factory=dict)
 
-    def var(self, k: int):
+    def var(self, k: int) -> cp_model.IntVar:
         """The Python API's variable of index ``k``."""
         return self.model.get_bool_var_from_proto_index(int(k))
 
@@ -393,8 +400,9 @@ def _flow(m: _Model, text: _Text) -> None:
     ar = np.arange(n)
     sink_idx = idx[ar, :, sp.sinks[:, 0], sp.sinks[:, 1]]  # (n, horizon + 1)
     on = sink_idx[:, :-1] >= 0
-    text.add_groups("bool_and", sink_idx[:, 1:][on], np.arange(int(on.sum()) + 1),
-                    sink_idx[:, :-1][on].tolist())
+    text.add_groups(
+        "bool_and", sink_idx[:, 1:][on], np.arange(int(on.sum()) + 1), sink_idx[:, :-1][on].tolist()
+    )
 
 
 def _merges(m: _Model, text: _Text) -> None:
@@ -411,7 +419,7 @@ def _merges(m: _Model, text: _Text) -> None:
         merged = [text.new_named(f"merged{net}_{t}") for t in range(sp.horizon + 1)]
         for t in range(sp.horizon):
             text.add("bool_and", [merged[t + 1]], merged[t])
-        text.parts.append(f"constraints{{linear{{vars:{merged[-1]} coeffs:1 domain:[1,1]}}}}")
+        text.add_true(merged[-1])
         both = (ia >= 0) & (ib >= 0)
         for t, x, y in zip(*np.nonzero(both), strict=True):
             va, vb = int(ia[t, x, y]), int(ib[t, x, y])

@@ -492,8 +492,36 @@ def test_text_items_are_the_api_items():
     text.add_groups("bool_and", np.array([-first - 1, first + 1]), [0, 2], [-(first + 2) - 1])
     text.add_groups("at_most_one", np.array([first, first + 1, m]), [0, 3])
     text.add("exactly_one", [first + 2])
-    text.parts.append(f"constraints{{linear{{vars:{m} coeffs:1 domain:[1,1]}}}}")
+    text.add_true(m)
     text.flush()
     assert (first, m) == (0, 3)
     assert str(text_model.proto) == str(api.proto)
     assert str(text_model.proto).count("constraints {") == 6
+
+
+def test_full_hint_of_a_legal_routing_is_a_solution():
+    """A legal routing hinted on every state and window variable, and fixed so, is a solution
+    of the model (3-pin net, waste group, plain net), and the extraction gives it back."""
+    from ortools.sat.python import cp_model
+
+    from scheduler.cpsat import _build, _extract, _hint, _routes_by_index, _space
+
+    nets = (
+        Net("m", ((0, 0), (0, 4)), (3, 2)),
+        Net("a", ((6, 0),), (6, 3), sink_name="W"),
+        Net("b", ((6, 5),), (6, 3), sink_name="W"),
+        Net("c", ((3, 5),), (0, 2)),
+    )
+    sub = Subproblem(1, (), nets)
+    p = Problem("hint", 7, 6, (sub,), 20)
+    sol = solve_subproblem(p, sub, time_limit=20)
+    assert sol.status == "optimal" and validate(p, Solution(p.name, [sol])) == []
+    view = TimeExpandedView(p, sub)
+    routes = _routes_by_index(view, sol)
+    m = _build(_space(view, list(range(len(view.droplets))), sol.latest_arrival))
+    assert _hint(m, routes) == len(view.droplets)
+    solver = cp_model.CpSolver()
+    solver.parameters.fix_variables_to_their_hinted_value = True
+    solver.parameters.num_workers = 1
+    assert solver.solve(m.model) in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+    assert _extract(m, solver) == {d: [tuple(c) for c in r] for d, r in routes.items()}
