@@ -900,11 +900,10 @@ class _Colony:
         m = r.n_ants
         t0 = self.t0
         open_, block_open = self.masks(bound)
-        W = self.W
-        if W is not None and not numpy_steps:
+        rand = rng.random((bound - t0, m))
+        if self.W is not None and not numpy_steps:
             # The static heuristic's walk, compiled: the same arithmetic in the same order, so
-            # the same routes as the numpy steps below (which the time-dependent one takes).
-            rand = rng.random((bound - t0, m))
+            # the same routes as the numpy steps (which the time-dependent one takes).
             r.stats.colony_steps += bound - t0
             if block_open is None:
                 block_open, inside = _NO_BLOCK, _NO_INSIDE
@@ -914,23 +913,31 @@ class _Colony:
                 tr3, has_tau = _NO_TAU, False
             else:
                 tr3, has_tau = (tau[None] if tau.ndim == 2 else tau), True
-            hist_pos, hist_k = _lockstep(open_, block_open, inside, W, tr3, has_tau, r.alpha,
-                                         self.start, self.off, rand, greedy)
-            ants = np.nonzero(hist_pos[-1] == self.target[bound - t0])[0]
-            if ants.size == 0:
-                return None
-            return ants, hist_pos[:, ants], hist_k[:, ants]
+            hist_pos, hist_k = _lockstep(open_, block_open, inside, self.W, tr3, has_tau,
+                                         r.alpha, self.start, self.off, rand, greedy)
+        else:
+            hist_pos, hist_k = self._steps(open_, block_open, tau, rand, greedy)
+        ants = np.nonzero(hist_pos[-1] == self.target[bound - t0])[0]
+        if ants.size == 0:
+            return None
+        return ants, hist_pos[:, ants], hist_k[:, ants]
+
+    def _steps(self, open_, block_open, tau, rand, greedy):
+        """:meth:`walk`'s lock-step in numpy, all ants a step at a time: ``(hist_pos,
+        hist_k)`` of every ant, as :func:`_lockstep` returns them."""
+        r = self.r
+        m = r.n_ants
         pos = np.full(m, self.start, dtype=np.int64)
         heading = np.zeros(m, dtype=np.int64)
         off6 = np.append(self.off, 0)  # k = 5: a dead ant's "move"
         newhead = np.tile(np.arange(5)[:, None], (1, 6))  # heading after move k
         newhead[:, 1:5] = np.arange(1, 5)
+        W = self.W
         cell_tau = tau is not None and tau.ndim == 2
-        rand = rng.random((bound - t0, m))
         hist_pos = [pos]
         hist_k = []
         st = r.stats
-        for s in range(bound - t0):
+        for s in range(rand.shape[0]):
             st.colony_steps += 1
             cand = pos[:, None] + self.off
             ok = open_[s + 1][cand]
@@ -956,7 +963,4 @@ class _Colony:
             heading = newhead[heading, k]
             hist_pos.append(pos)
             hist_k.append(k)
-        ants = np.nonzero(pos == self.target[bound - t0])[0]
-        if ants.size == 0:
-            return None
-        return ants, np.stack(hist_pos)[:, ants], np.stack(hist_k)[:, ants]
+        return np.stack(hist_pos), np.array(hist_k, dtype=np.int64).reshape(-1, m)

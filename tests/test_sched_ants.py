@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from aco.heuristics import count_turns
 from dmfb.model import DropletRoute, Net, Problem, Rect, Solution, Subproblem, SubproblemSolution
 from dmfb.validate import validate
-from scheduler.ants import AntRouter
+from scheduler.ants import AntRouter, _Colony
 from scheduler.astar import AStarRouter
 from scheduler.base import Goal
 from scheduler.prioritized import PrioritizedScheduler
@@ -458,6 +458,8 @@ class _Tables:
     def masks(self, bound):
         return self._open, self._block
 
+    _steps = _Colony._steps  # the numpy lock-step that ``walk(..., numpy_steps=True)`` runs
+
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 10**6))
@@ -465,8 +467,6 @@ def test_compiled_walk_on_random_tables(seed):
     """Random open states (many dead ends, so ants die on padding cell 0), start blocks,
     weights with ties, pheromone of both shapes or none: the compiled walk is the numpy one."""
     import copy
-
-    from scheduler.ants import _Colony
 
     rng = np.random.default_rng(seed)
     steps = int(rng.integers(1, 12))
